@@ -1,0 +1,13 @@
+"""prosthetic-grasp: a prosthetic hand learns to grasp with SAC guided by a scripted expert.
+
+Importing the package registers the Gymnasium environment `ProstheticGrasp-v0`.
+"""
+
+import gymnasium as gym
+
+__version__ = "0.1.0"
+
+ENV_ID = "ProstheticGrasp-v0"
+
+if ENV_ID not in gym.registry:
+    gym.register(id=ENV_ID, entry_point="prosthetic_grasp.env.grasp_env:ProstheticGraspEnv")

@@ -1,0 +1,378 @@
+"""ProstheticGrasp-v0: a prosthetic hand carried by a human reach grasps and lifts a cylinder."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from prosthetic_grasp.env import hand_constants as hc
+from prosthetic_grasp.env.observations import ELEMENT_BOUNDS, ELEMENT_SIZES, validate_obs_set
+from prosthetic_grasp.env.transport import DELTA_FRACTION, MinimumJerkTransport
+
+ACTION_MODES: tuple[str, ...] = ("synergy", "fingers")
+RENDER_MODES: tuple[str, ...] = ("rgb_array",)
+
+
+class PhysicsDivergenceError(RuntimeError):
+    """MuJoCo reported an unstable simulation or the state became non-finite."""
+
+
+def _check_range(name: str, value: tuple[float, float], low: float, high: float) -> tuple[float, float]:
+    lo, hi = (float(v) for v in value)
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi or lo < low or hi > high:
+        raise ValueError(f"{name}={value!r} must be a (low, high) pair with {low} <= low <= high <= {high}")
+    return lo, hi
+
+
+def _check_positive(name: str, value: float) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name}={value!r} must be a finite number > 0")
+    return value
+
+
+class ProstheticGraspEnv(gym.Env):
+    """A five-finger prosthetic hand, carried by a simulated human reach, grasps a cylinder.
+
+    ## Description
+    The hand of the paper "Towards End-to-End Control of a Robot Prosthetic Hand via Reinforcement
+    Learning" (Sharif et al.). A human (the Hoff-Arbib minimum-jerk transport model) carries the hand
+    from a random start to a grasp point beside a cylinder in 3 s, then lifts it 20 cm in 2 s. The agent
+    controls only the fingers and must open them in time to pass around the cylinder, then close them
+    so the cylinder is lifted with the hand.
+
+    ## Action Space
+    `action_mode="synergy"` (default): `Box(-1, 1, (1,))`, one normalized closing velocity sent to all
+    five digits (1 closes each digit over its whole range in 1.57 s, -1 opens). `action_mode="fingers"`:
+    `Box(-1, 1, (5,))`, one such command per digit (index, middle, ring, little, thumb). Finite values
+    outside [-1, 1] are clipped; NaN, infinite or wrongly shaped actions raise ValueError.
+
+    ## Observation Space
+    `Box(low, high, (n,))`, float64, with wide finite bounds and n set by `obs_set` (paper Table III):
+    O0 52 (position 25, velocity 23, r_rel 3, |r_rel| 1), O1 49 (position, velocity, |r_rel,xy|),
+    O2 26 (position, closure), O3 4 (r_rel, closure), O4 5 (r_rel, |r_rel|, closure),
+    O5 2 (closure, normalized distance). position = 11 hand
+    joint angles, hand position and quaternion, object position and quaternion; velocity = 11 joint
+    velocities, hand linear and angular velocity, object linear and angular velocity; r_rel = object
+    minus palm centre (m); closure h in [0, 1] is the largest normalized flexion of the proximal joints.
+
+    ## Rewards
+    Sparse: 1 at each step where the object's centre of mass is at least `lift_threshold` (12.5 cm)
+    above its resting height, else 0. The largest return of an episode is 43.
+
+    ## Starting State
+    The palm centre starts `r` ~ U(`start_radius`) = U(0.20, 0.45) m from the object along the approach
+    direction at polar angle theta ~ U(`start_angle`) = U(pi/14, pi/7), 0.10 m above the table, palm
+    facing the object; the grasp point's height is ~ U(`grasp_height`) = U(0.08, 0.12) m. The fingers
+    start half closed. All randomness comes from `reset(seed=...)`.
+
+    ## Episode End
+    Terminated when the object's centre of mass drops `drop_tolerance` (0.5 cm) below rest (it was
+    knocked over). Truncated after 251 control steps (50 Hz), when the lift has ended.
+    `info["is_success"]` is true when the episode earned reward and the object is still lifted.
+
+    ## Arguments
+    obs_set, action_mode, render_mode ("rgb_array"), lift_threshold (m), drop_tolerance (m),
+    transport_duration T (s; approach T/2, lift T/3), lift_distance (m), start_radius (m),
+    start_angle (rad), start_height (m), grasp_height (m), width and height of rendered frames (px),
+    camera (a camera name in the scene).
+    """
+
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": round(1.0 / hc.CONTROL_TIMESTEP)}
+
+    def __init__(
+        self,
+        obs_set: str = "O0",
+        action_mode: str = "synergy",
+        render_mode: str | None = None,
+        lift_threshold: float = 0.125,
+        drop_tolerance: float = 0.005,
+        transport_duration: float = 6.0,
+        lift_distance: float = 0.20,
+        start_radius: tuple[float, float] = (0.20, 0.45),
+        start_angle: tuple[float, float] = (math.pi / 14, math.pi / 7),
+        start_height: float = 0.10,
+        grasp_height: tuple[float, float] = (0.08, 0.12),
+        width: int = 480,
+        height: int = 360,
+        camera: str = "overview",
+    ) -> None:
+        self.obs_elements = validate_obs_set(obs_set)
+        if action_mode not in ACTION_MODES:
+            raise ValueError(f"unknown action_mode {action_mode!r}; choose one of {', '.join(ACTION_MODES)}")
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(f"unknown render_mode {render_mode!r}; choose one of {', '.join(RENDER_MODES)} or None")
+        self.obs_set = obs_set
+        self.action_mode = action_mode
+        self.render_mode = render_mode
+        self.lift_threshold = _check_positive("lift_threshold", lift_threshold)
+        self.drop_tolerance = _check_positive("drop_tolerance", drop_tolerance)
+        self.transport_duration = _check_positive("transport_duration", transport_duration)
+        self.lift_distance = _check_positive("lift_distance", lift_distance)
+        self.start_radius = _check_range("start_radius", start_radius, 0.15, 2.0)
+        self.start_angle = _check_range("start_angle", start_angle, -math.pi, math.pi)
+        self.start_height = _check_range("start_height", (start_height, start_height), 0.06, 1.0)[0]
+        self.grasp_height = _check_range("grasp_height", grasp_height, 0.07, 0.2)
+        self.width, self.height = int(width), int(height)
+        if self.width <= 0 or self.height <= 0:
+            raise ValueError(f"width and height must be > 0, got {width}x{height}")
+        self.camera = camera
+
+        self.model = mujoco.MjModel.from_xml_path(str(hc.SCENE_XML))
+        self.data = mujoco.MjData(self.model)
+        if camera not in {self.model.camera(i).name for i in range(self.model.ncam)}:
+            raise ValueError(f"unknown camera {camera!r}; the scene has 'overview' and 'top'")
+        self._renderer: mujoco.Renderer | None = None
+        self._read_model_indices()
+
+        # Approach T/2 then lift T/3 (SPEC 2), each rounded to whole control steps.
+        dt = hc.CONTROL_TIMESTEP
+        self._piece_durations = (
+            round(self.transport_duration / 2 / dt) * dt,
+            round(self.transport_duration / 3 / dt) * dt,
+        )
+        self.max_episode_steps = round(sum(self._piece_durations) / dt) + 1
+
+        n_act = 1 if action_mode == "synergy" else len(hc.FINGERS)
+        self.action_space = spaces.Box(-1.0, 1.0, (n_act,), dtype=np.float32)
+        self._layout: list[tuple[str, int, int]] = []
+        for element in self.obs_elements:
+            start = self._layout[-1][2] if self._layout else 0
+            self._layout.append((element, start, start + ELEMENT_SIZES[element]))
+        self._n_obs = self._layout[-1][2]
+        low = np.concatenate([np.full(ELEMENT_SIZES[e], ELEMENT_BOUNDS[e][0]) for e in self.obs_elements])
+        high = np.concatenate([np.full(ELEMENT_SIZES[e], ELEMENT_BOUNDS[e][1]) for e in self.obs_elements])
+        self.observation_space = spaces.Box(low, high, dtype=np.float64)
+
+        self.transport: MinimumJerkTransport | None = None
+        self._steps = 0
+        self._episode_return = 0.0
+        self._initial_distance_xy = 1.0
+
+    # ----------------------------------------------------------------------------------------------
+    # Model reads: named, computed once.
+    def _read_model_indices(self) -> None:
+        m = self.model
+        jnt = [m.joint(n).id for n in hc.HAND_JOINTS]
+        hand_free = m.joint(hc.HAND_FREE_JOINT).id
+        obj_free = m.joint(hc.OBJECT_FREE_JOINT).id
+        self._hand_qadr = int(m.jnt_qposadr[hand_free])
+        self._obj_qadr = int(m.jnt_qposadr[obj_free])
+        self._pos_idx = np.concatenate(
+            [m.jnt_qposadr[jnt], np.arange(7) + self._hand_qadr, np.arange(7) + self._obj_qadr]
+        ).astype(np.intp)
+        self._vel_idx = np.concatenate(
+            [m.jnt_dofadr[jnt], np.arange(6) + m.jnt_dofadr[hand_free], np.arange(6) + m.jnt_dofadr[obj_free]]
+        ).astype(np.intp)
+        self._hand_dofadr = int(m.jnt_dofadr[hand_free])
+        self._proximal_qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in hc.PROXIMAL_JOINTS], dtype=np.intp)
+        self._proximal_open = np.array(hc.PROXIMAL_OPEN)
+        self._inv_proximal_span = 1.0 / (np.array(hc.PROXIMAL_CLOSED) - self._proximal_open)
+        self._closing_speed = np.array(hc.CLOSING_SPEED)
+        act_ids = [m.actuator(n).id for n in hc.FINGER_ACTUATORS]
+        if act_ids != list(range(act_ids[0], act_ids[0] + len(act_ids))):
+            raise RuntimeError(f"finger actuators must be consecutive in the scene, got ids {act_ids}")
+        self._act_slice = slice(act_ids[0], act_ids[0] + len(act_ids))
+        self._thumb_rot_act = m.actuator(hc.THUMB_ROTATION_ACTUATOR).id
+        self._mocap_id = int(m.body_mocapid[m.body(hc.HAND_MOCAP_BODY).id])
+        self._palm_site = m.site(hc.PALM_SITE).id
+        self._object_geom = m.geom(hc.OBJECT_GEOM).id
+        self._hand_body = m.body(hc.HAND_BODY).id
+        self._n_substeps = hc.N_SUBSTEPS
+        self._watch_divergence()
+        if not math.isclose(m.opt.timestep, hc.PHYSICS_TIMESTEP):
+            raise RuntimeError(f"scene timestep {m.opt.timestep} differs from {hc.PHYSICS_TIMESTEP}")
+
+    # ----------------------------------------------------------------------------------------------
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Apply one finger command for one control step (10 physics steps)."""
+        if self.transport is None:
+            raise RuntimeError("call reset() before step()")
+        command = self._validate_action(action)
+        d = self.data
+        d.ctrl[self._act_slice] = command * self._closing_speed
+        d.mocap_pos[self._mocap_id] = self.transport.step()
+        warnings_before = self._divergence_warnings()
+        mujoco.mj_step(self.model, d, nstep=self._n_substeps)
+        if self._divergence_warnings() != warnings_before:
+            raise PhysicsDivergenceError(
+                f"MuJoCo found NaN, infinite or huge positions, velocities or accelerations near t={d.time:.3f} s"
+                " and reset the simulation; this episode cannot continue"
+            )
+        self._steps += 1
+
+        lift = d.qpos[self._obj_qadr + 2] - hc.OBJECT_REST_HEIGHT
+        if not math.isfinite(lift):
+            raise PhysicsDivergenceError(f"non-finite object state at t={d.time:.3f} s")
+        reward = self._reward(lift)
+        self._episode_return += reward
+        terminated = bool(lift < -self.drop_tolerance)
+        truncated = bool(self._steps >= self.max_episode_steps and not terminated)
+        obs, info = self._observe(lift)
+        return obs, reward, terminated, truncated, info
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Sample a new reach and put the hand, half closed, at its start."""
+        super().reset(seed=seed)
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        start, grasp, quat = self._sample_reach()
+        lift_goal = grasp + np.array([0.0, 0.0, self.lift_distance])
+        self.transport = MinimumJerkTransport(
+            [start, grasp, lift_goal], self._piece_durations, hc.CONTROL_TIMESTEP, DELTA_FRACTION
+        )
+        d.qpos[self._hand_qadr : self._hand_qadr + 3] = start
+        d.qpos[self._hand_qadr + 3 : self._hand_qadr + 7] = quat
+        d.mocap_pos[self._mocap_id] = start
+        d.mocap_quat[self._mocap_id] = quat
+        d.qpos[self._obj_qadr : self._obj_qadr + 3] = (0.0, 0.0, hc.OBJECT_REST_HEIGHT)
+        d.qpos[self._obj_qadr + 3 : self._obj_qadr + 7] = (1.0, 0.0, 0.0, 0.0)
+        self._set_hand_closure(hc.INITIAL_CLOSURE)
+        d.ctrl[self._thumb_rot_act] = hc.THUMB_ROTATION_OPPOSED
+        mujoco.mj_forward(m, d)
+        self._steps = 0
+        self._episode_return = 0.0
+        self._initial_distance_xy = float(np.linalg.norm(self._r_rel()[:2]))
+        return self._observe(d.qpos[self._obj_qadr + 2] - hc.OBJECT_REST_HEIGHT)
+
+    def _reward(self, lift: float) -> float:
+        return 1.0 if lift >= self.lift_threshold else 0.0
+
+    # ----------------------------------------------------------------------------------------------
+    def _sample_reach(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        rng = self.np_random
+        r = rng.uniform(*self.start_radius)
+        theta = rng.uniform(*self.start_angle)
+        grasp_z = rng.uniform(*self.grasp_height)
+        # The palm faces the object: hand +x points from the start towards the object's axis.
+        yaw = theta + math.pi
+        forward = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+        lateral = np.array([-math.sin(yaw), math.cos(yaw), 0.0])
+        # Object at the origin; the palm centre sits behind it and shifted so the object is on the finger side.
+        side = -hc.GRASP_OFFSET_LATERAL * lateral
+        grasp = -hc.GRASP_OFFSET_FORWARD * forward + side
+        grasp[2] = grasp_z
+        start = -r * forward + side
+        start[2] = self.start_height
+        quat = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+        return start, grasp, quat
+
+    def _set_hand_closure(self, closure: float) -> None:
+        q = self.data.qpos
+        prox = self._proximal_open + closure / self._inv_proximal_span
+        q[self._proximal_qadr] = prox
+        m = self.model
+        for finger, angle in zip(hc.FINGERS, prox):
+            ratio = hc.THUMB_DISTAL_RATIO if finger == "thumb" else 1.0
+            q[m.jnt_qposadr[m.joint(f"{finger}_distal").id]] = ratio * angle
+        q[m.jnt_qposadr[m.joint("thumb_rotation").id]] = hc.THUMB_ROTATION_OPPOSED
+
+    def _validate_action(self, action: np.ndarray) -> np.ndarray:
+        a = np.asarray(action, dtype=np.float64)
+        n = self.action_space.shape[0]
+        if a.shape != (n,):
+            if n == 1 and a.shape == ():
+                a = a.reshape(1)
+            else:
+                raise ValueError(f"action must have shape ({n},) for action_mode={self.action_mode!r}, got {a.shape}")
+        if not math.isfinite(a.sum()):  # NaN or inf anywhere makes the sum non-finite
+            raise ValueError(f"action must be finite, got {a.tolist()}")
+        return np.minimum(np.maximum(a, -1.0), 1.0)
+
+    # ----------------------------------------------------------------------------------------------
+    # Physics reads.
+    def _r_rel(self) -> np.ndarray:
+        """Object position minus palm centre (m)."""
+        return self.data.qpos[self._obj_qadr : self._obj_qadr + 3] - self.data.site_xpos[self._palm_site]
+
+    def closure(self) -> float:
+        """Hand closure h: the largest normalized flexion of the five proximal joints (0 open, 1 closed)."""
+        flex = (self.data.qpos[self._proximal_qadr] - self._proximal_open) * self._inv_proximal_span
+        return max(flex.tolist())  # Python's max beats ndarray.max on five values
+
+    def _observe(self, lift: float) -> tuple[np.ndarray, dict[str, Any]]:
+        """The observation vector of the chosen set and the info dict, sharing one set of reads."""
+        d = self.data
+        r_rel = self._r_rel()
+        rx, ry = float(r_rel[0]), float(r_rel[1])
+        distance = math.hypot(rx, ry)
+        closure = self.closure()
+        obs = np.empty(self._n_obs)
+        for element, start, stop in self._layout:
+            if element == "position":
+                obs[start:stop] = d.qpos[self._pos_idx]
+            elif element == "velocity":
+                obs[start:stop] = d.qvel[self._vel_idx]
+            elif element == "r_rel":
+                obs[start:stop] = r_rel
+            elif element == "abs_r_rel":
+                obs[start] = math.hypot(distance, float(r_rel[2]))
+            elif element == "abs_r_rel_xy":
+                obs[start] = distance
+            elif element == "closure":
+                obs[start] = closure
+            else:  # normalized_distance
+                obs[start] = distance / self._initial_distance_xy
+        lifted = lift >= self.lift_threshold
+        info = {
+            "object_height": float(lift),
+            "closure": closure,
+            "distance": distance,
+            "normalized_distance": distance / self._initial_distance_xy,
+            "is_success": bool(self._episode_return > 0 and lifted),
+            "lifted": bool(lifted),
+            "episode_return": self._episode_return,
+            "time": self._steps * hc.CONTROL_TIMESTEP,
+        }
+        return obs, info
+
+    # ----------------------------------------------------------------------------------------------
+    def hand_object_contacts(self) -> int:
+        """Number of contacts between the hand and the object now."""
+        d, m = self.data, self.model
+        count = 0
+        for c in d.contact[: d.ncon]:
+            g1, g2 = c.geom1, c.geom2
+            if self._object_geom in (g1, g2):
+                other = g2 if g1 == self._object_geom else g1
+                if m.body_rootid[m.geom_bodyid[other]] == self._hand_body:
+                    count += 1
+        return count
+
+    def render(self) -> np.ndarray | None:
+        """An RGB frame (height, width, 3) from the scene camera, when render_mode='rgb_array'."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
+            return None
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+        self._renderer.update_scene(self.data, camera=self.camera)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        """Release the renderer."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None  # an OpenGL context cannot be pickled; a copy makes its own.
+        del state["_divergence_stats"]  # views into self.data, re-made after unpickling
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._watch_divergence()
+
+    def _watch_divergence(self) -> None:
+        w = mujoco.mjtWarning
+        self._divergence_stats = [self.data.warning[k] for k in (w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_BADQACC)]
+
+    def _divergence_warnings(self) -> int:
+        return sum(stat.number for stat in self._divergence_stats)

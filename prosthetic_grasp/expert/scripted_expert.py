@@ -1,0 +1,58 @@
+"""The scripted expert of the paper (II-D, eq. 5): a two-phase proportional closure controller."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ScriptedExpert:
+    """Open to `h_open` while far, close towards `h_closed` once near (eq. 5).
+
+    It reads only what the environment offers in `info`: the closure h, the normalized hand-object
+    distance d (table-plane distance over its value at reset) and the distance itself (m).
+
+    Args:
+        gain: K, command per unit of closure error.
+        h_open: closure target while approaching.
+        h_closed: closure target once near the object.
+        critical_distance: d_c; close once d < d_c.
+        close_distance: also close once the palm centre is this near the object axis (m). For
+            short reaches d stays above d_c at the grasp point, so the paper's rule alone never closes.
+        n_actions: 1 for the synergy action, 5 for per-finger actions (all get the same command).
+    """
+
+    gain: float = 2.0
+    h_open: float = 0.2
+    h_closed: float = 0.8
+    critical_distance: float = 0.15
+    close_distance: float = 0.075
+    n_actions: int = 1
+
+    def __post_init__(self) -> None:
+        if not self.gain > 0:
+            raise ValueError(f"gain must be > 0, got {self.gain}")
+        for name in ("h_open", "h_closed"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        if self.critical_distance < 0 or self.close_distance < 0:
+            raise ValueError("critical_distance and close_distance must be >= 0")
+        if self.n_actions not in (1, 5):
+            raise ValueError(f"n_actions must be 1 (synergy) or 5 (fingers), got {self.n_actions}")
+
+    def is_closing(self, info: Mapping[str, Any]) -> bool:
+        """True in the second phase of eq. (5)."""
+        return info["normalized_distance"] < self.critical_distance or info["distance"] < self.close_distance
+
+    def act(self, info: Mapping[str, Any]) -> np.ndarray:
+        """The command C(h, d) of eq. (5), clipped to [-1, 1]."""
+        target = self.h_closed if self.is_closing(info) else self.h_open
+        command = float(np.clip(self.gain * (target - info["closure"]), -1.0, 1.0))
+        return np.full(self.n_actions, command, dtype=np.float32)
+
+    def __call__(self, obs: np.ndarray, info: Mapping[str, Any]) -> np.ndarray:
+        return self.act(info)

@@ -1,0 +1,70 @@
+"""The scripted expert (eq. 5) against random and always-close actions."""
+
+import numpy as np
+import pytest
+from conftest import rollout
+
+from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+from prosthetic_grasp.expert import AlwaysClosePolicy, ExpertActionInfo, RandomPolicy, ScriptedExpert
+
+
+def _success_and_returns(policy, episodes, seed=1000, **env_kwargs):
+    env = ProstheticGraspEnv(**env_kwargs)
+    results = [rollout(env, policy, seed + i) for i in range(episodes)]
+    return np.mean([info["is_success"] for _, info, _, _ in results]), [r for r, *_ in results]
+
+
+def test_expert_succeeds_and_reaches_the_papers_return():
+    rate, returns = _success_and_returns(ScriptedExpert(), 24)
+    assert rate >= 0.95
+    assert 40 <= max(returns) <= 44
+
+
+def test_expert_drives_five_fingers_too():
+    rate, _ = _success_and_returns(ScriptedExpert(n_actions=5), 8, action_mode="fingers")
+    assert rate >= 0.85
+
+
+@pytest.mark.parametrize("policy", [RandomPolicy(seed=0), AlwaysClosePolicy()], ids=["random", "close"])
+def test_random_and_always_close_fail(policy):
+    rate, returns = _success_and_returns(policy, 16)
+    assert rate < 0.05
+
+
+@pytest.mark.slow
+def test_expert_200_episodes_success_and_max_return():
+    rate, returns = _success_and_returns(ScriptedExpert(), 200, seed=0)
+    assert rate >= 0.95
+    assert 42 <= max(returns) <= 44
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("policy", [RandomPolicy(seed=1), AlwaysClosePolicy()], ids=["random", "close"])
+def test_random_and_always_close_fail_200_episodes(policy):
+    rate, _ = _success_and_returns(policy, 200, seed=0)
+    assert rate < 0.05
+
+
+def test_expert_phases_follow_eq5():
+    expert = ScriptedExpert()
+    far = {"closure": 0.5, "normalized_distance": 0.9, "distance": 0.3}
+    near = {"closure": 0.5, "normalized_distance": 0.1, "distance": 0.06}
+    assert expert.act(far)[0] == pytest.approx(2 * (0.2 - 0.5))
+    assert expert.act(near)[0] == pytest.approx(2 * (0.8 - 0.5))
+    short_reach = {"closure": 0.5, "normalized_distance": 0.2, "distance": 0.05}
+    assert expert.is_closing(short_reach)
+    assert expert.act({"closure": 0.0, "normalized_distance": 0.1, "distance": 0.05})[0] == 1.0  # clipped
+
+
+@pytest.mark.parametrize("kwargs", [dict(gain=0), dict(h_open=1.5), dict(n_actions=3), dict(critical_distance=-1)])
+def test_bad_expert_parameters_raise(kwargs):
+    with pytest.raises(ValueError):
+        ScriptedExpert(**kwargs)
+
+
+def test_expert_action_wrapper_puts_the_expert_action_into_info():
+    env = ExpertActionInfo(ProstheticGraspEnv())
+    obs, info = env.reset(seed=0)
+    assert info["expert_action"].shape == (1,)
+    _, _, _, _, info2 = env.step(info["expert_action"])
+    assert info2["expert_action"] == pytest.approx(ScriptedExpert().act(info2))
