@@ -21,6 +21,13 @@ class UsageError(Exception):
 ROLLOUT_POLICIES = ("expert", "random", "close")
 
 
+class OneLineErrorParser(argparse.ArgumentParser):
+    """argparse, but a usage mistake is one line ('prog: error: ...', exit code 2) without the usage dump."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -96,14 +103,163 @@ def _cmd_rollout(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parse_bool(text: str) -> bool:
+    lowered = text.lower()
+    if lowered in ("1", "true", "yes", "on"):
+        return True
+    if lowered in ("0", "false", "no", "off"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
+
+
+def _train_parser(sub: argparse._SubParsersAction) -> None:
+    from prosthetic_grasp.experiments.config import PRESETS, TrainConfig, field_docs, field_types
+
+    p = sub.add_parser(
+        "train",
+        help="train SAC + imitation learning (Algorithm 1) into a run directory",
+        description="Train SAC with the expert buffer mixed in at ratio beta. Every config field can be set; "
+        "defaults come from the preset (paper = Table II).",
+    )
+    p.add_argument("--out", default=None, help="run directory (default runs/<preset>-<obs_set>-beta<beta>-seed<seed>)")
+    p.add_argument("--resume", default=None, metavar="RUN_DIR", help="continue a run from its newest valid checkpoint")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    docs, types = field_docs(), field_types()
+    defaults = TrainConfig()
+    for name in docs:
+        kind = types[name]
+        default = getattr(defaults, name)
+        extra = f" (choices: {', '.join(PRESETS)})" if name == "preset" else ""
+        help_text = f"{docs[name]}{extra} [default: {default}]"
+        flag = "--" + name.replace("_", "-")
+        if kind is bool:
+            p.add_argument(flag, type=_parse_bool, nargs="?", const=True, default=None, help=help_text)
+        else:
+            p.add_argument(flag, type=kind, default=None, help=help_text, metavar=name.upper())
+    p.set_defaults(func=_cmd_train)
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from prosthetic_grasp.experiments.config import ConfigError, TrainConfig, field_docs, make_config
+    from prosthetic_grasp.experiments.training import Trainer
+
+    overrides = {name: getattr(args, name) for name in field_docs() if getattr(args, name) is not None}
+    if args.resume is not None:
+        run_dir = Path(args.resume)
+        config_file = run_dir / "config.json"
+        if not config_file.exists():
+            raise UsageError(f"--resume {str(run_dir)!r}: no config.json there; is it a run directory?")
+        changed = sorted(set(overrides) - {"episodes", "frames"})
+        if changed:
+            raise UsageError(f"--resume keeps the run's saved config; drop --{changed[0].replace('_', '-')}")
+        saved = json.loads(config_file.read_text())
+        if "frames" in overrides:
+            saved["episodes"], saved["frames"] = None, overrides["frames"]
+        elif "episodes" in overrides:
+            saved["episodes"], saved["frames"] = overrides["episodes"], None
+        try:
+            config = TrainConfig(**saved)
+            make_config(**{k: v for k, v in saved.items()})  # validates the saved values
+        except (ConfigError, TypeError) as exc:
+            raise UsageError(f"{config_file}: {exc}") from None
+    else:
+        try:
+            config = make_config(**overrides)
+        except ConfigError as exc:
+            raise UsageError(str(exc)) from None
+        default_name = f"{config.preset}-{config.obs_set}-beta{config.beta:g}-seed{config.seed}"
+        run_dir = Path(args.out) if args.out else Path("runs") / default_name
+        if run_dir.exists() and any(run_dir.iterdir()):
+            raise UsageError(
+                f"run directory {str(run_dir)!r} already holds files; continue it with --resume {run_dir} "
+                "or choose another --out"
+            )
+    if args.resume is None:  # the run directory exists from the first moment, so --resume always finds it
+        from prosthetic_grasp.experiments.checkpoint import atomic_write_text
+
+        atomic_write_text(run_dir / "config.json", json.dumps(config.as_dict(), indent=1))
+    trainer = Trainer(config, run_dir)
+    if args.resume is not None:
+        if trainer.resume():
+            print(f"resuming {run_dir} at {trainer.frames} frames, {trainer.agent_stream.episodes} episodes",
+                  file=sys.stderr)  # fmt: skip
+        else:
+            print(f"no valid checkpoint in {run_dir}: starting it from the beginning", file=sys.stderr)
+    row = trainer.run(progress=not args.no_progress)
+    print(
+        f"run {run_dir}: {row['agent_episodes']} agent episodes, {row['frames']} frames, "
+        f"test return {row['test_return']:.1f}, test success {row['test_success']:.0%}, "
+        f"best test success {trainer.best_test_success:.0%}, {row['wall_time_s'] / 60:.1f} min"
+    )
+    print(f"files: {run_dir}/policy.pt, best_policy.pt, metrics.csv, learning_curve.png, checkpoints/, tensorboard/")
+    return 0
+
+
+def _evaluate_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("evaluate", help="success rate and mean return of a trained policy on fresh episodes")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a run directory written by 'train'")
+    p.add_argument("--episodes", type=_positive_int, default=100, help="number of episodes")
+    p.add_argument("--seed", type=int, default=50_000_000, help="seed of the first episode (fresh by default)")
+    p.add_argument("--checkpoint", default=None,
+                   help="'best' for best_policy.pt, or a checkpoint file; default the final policy.pt")  # fmt: skip
+    p.add_argument("--video", default=None, help="write the first --video-episodes episodes to this .mp4/.gif")
+    p.add_argument("--video-episodes", type=_positive_int, default=3, help="episodes in the video")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.set_defaults(func=_cmd_evaluate)
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+    from prosthetic_grasp.experiments.checkpoint import CorruptCheckpointError
+    from prosthetic_grasp.experiments.rollout import run_episodes, write_video
+    from prosthetic_grasp.experiments.trained_policy import TrainedPolicy
+
+    run_dir = Path(args.run_dir)
+    if args.checkpoint is None:
+        policy_file = run_dir / "policy.pt"
+    elif args.checkpoint == "best":
+        policy_file = run_dir / "best_policy.pt"
+    else:
+        policy_file = Path(args.checkpoint)
+    if not policy_file.exists():
+        raise UsageError(f"{policy_file} does not exist; train first or pass --checkpoint with a checkpoint file")
+    if args.video is not None and not args.video.lower().endswith((".mp4", ".gif")):
+        raise UsageError(f"--video {args.video!r} must end in .mp4 or .gif")
+    try:
+        policy = TrainedPolicy.from_file(policy_file)
+    except CorruptCheckpointError as exc:
+        raise UsageError(str(exc)) from None
+    cfg = policy.config
+    env = ProstheticGraspEnv(obs_set=cfg["obs_set"], action_mode=cfg["action_mode"],
+                             render_mode="rgb_array" if args.video else None)  # fmt: skip
+    n_render = min(args.video_episodes, args.episodes) if args.video else 0
+    summary = run_episodes(env, policy, args.episodes, args.seed, render_episodes=n_render, description="evaluate")
+    if args.video:
+        write_video([f for e in summary.episodes[:n_render] for f in e.frames], args.video)
+    env.close()
+    result = {k: summary.as_dict()[k] for k in ("success_rate", "mean_return", "episodes")}
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"{policy_file}: success rate {result['success_rate']:.1%} over {result['episodes']} episodes, "
+              f"mean return {result['mean_return']:.2f}")  # fmt: skip
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineErrorParser(
         prog="prosthetic-grasp",
         description="A prosthetic hand learns to grasp: environment, scripted expert, SAC + imitation learning.",
     )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=OneLineErrorParser)
     _rollout_parser(sub)
+    _train_parser(sub)
+    _evaluate_parser(sub)
     return parser
 
 

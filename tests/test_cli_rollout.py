@@ -49,4 +49,4 @@ def test_bad_input_is_one_line_with_exit_code_2(args, needle):
     assert proc.returncode == 2
     assert needle in proc.stderr
     assert "Traceback" not in proc.stderr
-    assert len([line for line in proc.stderr.splitlines() if "error" in line]) == 1
+    assert len(proc.stderr.strip().splitlines()) == 1

@@ -1,0 +1,75 @@
+"""Networks of Soft Actor-Critic (paper II-B): state value V, action value Q, tanh-squashed Gaussian policy."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0  # as in Haarnoja et al.'s implementation
+
+
+def mlp(n_in: int, n_out: int, hidden: int = 256, layers: int = 2) -> nn.Sequential:
+    """`layers` hidden layers of `hidden` ReLU units."""
+    dims = [n_in] + [hidden] * layers
+    mods: list[nn.Module] = []
+    for a, b in zip(dims[:-1], dims[1:]):
+        mods += [nn.Linear(a, b), nn.ReLU()]
+    mods.append(nn.Linear(dims[-1], n_out))
+    return nn.Sequential(*mods)
+
+
+class ValueNetwork(nn.Module):
+    """V_psi(s)."""
+
+    def __init__(self, n_obs: int, hidden: int = 256, layers: int = 2) -> None:
+        super().__init__()
+        self.net = mlp(n_obs, 1, hidden, layers)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.net(obs).squeeze(-1)
+
+
+class QNetwork(nn.Module):
+    """Q_theta(s, a); with n_critics = 2, two independent critics evaluated together (clipped double Q)."""
+
+    def __init__(self, n_obs: int, n_act: int, hidden: int = 256, layers: int = 2, n_critics: int = 1) -> None:
+        super().__init__()
+        self.critics = nn.ModuleList(mlp(n_obs + n_act, 1, hidden, layers) for _ in range(n_critics))
+
+    def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """Shape (n_critics, batch)."""
+        x = torch.cat([obs, action], dim=-1)
+        return torch.stack([q(x).squeeze(-1) for q in self.critics])
+
+
+class TanhGaussianPolicy(nn.Module):
+    """pi_phi(a|s): a Gaussian in pre-squash space, squashed by tanh into [-1, 1]."""
+
+    def __init__(self, n_obs: int, n_act: int, hidden: int = 256, layers: int = 2) -> None:
+        super().__init__()
+        self.trunk = mlp(n_obs, 2 * n_act, hidden, layers)
+        self.n_act = n_act
+
+    def distribution(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Mean and log standard deviation before the squash."""
+        mean, log_std = self.trunk(obs).chunk(2, dim=-1)
+        return mean, log_std.clamp(LOG_STD_MIN, LOG_STD_MAX)
+
+    def sample(self, obs: torch.Tensor, generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """A reparameterized action and its log-probability (with the tanh change of variables)."""
+        mean, log_std = self.distribution(obs)
+        std = log_std.exp()
+        noise = torch.randn(mean.shape, generator=generator)
+        u = mean + std * noise
+        action = torch.tanh(u)
+        log_prob = (-0.5 * noise.pow(2) - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
+        # log(1 - tanh(u)^2) written stably: 2 (log 2 - u - softplus(-2u)).
+        log_prob = log_prob - (2.0 * (math.log(2.0) - u - nn.functional.softplus(-2.0 * u))).sum(-1)
+        return action, log_prob
+
+    def mean_action(self, obs: torch.Tensor) -> torch.Tensor:
+        """The deterministic action used in tests: tanh of the mean."""
+        mean, _ = self.distribution(obs)
+        return torch.tanh(mean)

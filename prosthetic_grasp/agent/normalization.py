@@ -1,0 +1,95 @@
+"""Running observation and reward normalization, as in the authors' implementation (SPEC 6)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class RunningMeanStd:
+    """Mean and variance of a stream of vectors (parallel-update formula of Chan et al.)."""
+
+    def __init__(self, shape: tuple[int, ...] = (), epsilon: float = 1e-4) -> None:
+        self.mean = np.zeros(shape, dtype=np.float64)
+        self.var = np.ones(shape, dtype=np.float64)
+        self.count = epsilon
+
+    def update(self, x: np.ndarray) -> None:
+        """Add a batch (first axis) or one sample."""
+        x = np.asarray(x, dtype=np.float64).reshape((-1, *self.mean.shape))
+        batch_mean, batch_var, n = x.mean(axis=0), x.var(axis=0), x.shape[0]
+        delta = batch_mean - self.mean
+        total = self.count + n
+        self.mean = self.mean + delta * n / total
+        self.var = (self.var * self.count + batch_var * n + delta**2 * self.count * n / total) / total
+        self.count = total
+
+    def state_dict(self) -> dict:
+        return {"mean": self.mean.copy(), "var": self.var.copy(), "count": self.count}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.mean, self.var, self.count = np.array(state["mean"]), np.array(state["var"]), float(state["count"])
+
+
+class ObservationNormalizer:
+    """(obs - mean) / std clipped to +-clip; statistics grow with every collected observation."""
+
+    def __init__(self, n_obs: int, clip: float = 5.0, enabled: bool = True) -> None:
+        self.rms = RunningMeanStd((n_obs,))
+        self.clip = clip
+        self.enabled = enabled
+
+    def update(self, obs: np.ndarray) -> None:
+        if self.enabled:
+            self.rms.update(obs)
+
+    def scale(self) -> tuple[np.ndarray, np.ndarray]:
+        """(mean, 1 / std) as float32, for normalizing inside a network or an exported controller."""
+        if not self.enabled:
+            n = self.rms.mean.shape[0]
+            return np.zeros(n, np.float32), np.ones(n, np.float32)
+        return self.rms.mean.astype(np.float32), (1.0 / np.sqrt(self.rms.var + 1e-8)).astype(np.float32)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        if not self.enabled:
+            return obs.astype(np.float32, copy=False)
+        mean, inv_std = self.scale()
+        return np.clip((obs - mean) * inv_std, -self.clip, self.clip).astype(np.float32)
+
+    def state_dict(self) -> dict:
+        return {"rms": self.rms.state_dict(), "clip": self.clip, "enabled": self.enabled}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.rms.load_state_dict(state["rms"])
+        self.clip, self.enabled = state["clip"], state["enabled"]
+
+
+class RewardNormalizer:
+    """Divides rewards by the running standard deviation of the discounted return (as VecNormalize does)."""
+
+    def __init__(self, gamma: float, enabled: bool = True) -> None:
+        self.rms = RunningMeanStd(())
+        self.gamma = gamma
+        self.enabled = enabled
+        self._returns: dict[str, float] = {}
+
+    def observe(self, stream: str, reward: float, done: bool) -> None:
+        """Track the discounted return of one stream of episodes (agent, expert)."""
+        if not self.enabled:
+            return
+        ret = self._returns.get(stream, 0.0) * self.gamma + reward
+        self.rms.update(np.array([ret]))
+        self._returns[stream] = 0.0 if done else ret
+
+    def factor(self) -> float:
+        """The multiplier applied to rewards when learning."""
+        if not self.enabled:
+            return 1.0
+        return float(1.0 / np.sqrt(self.rms.var + 1e-8))
+
+    def state_dict(self) -> dict:
+        return {"rms": self.rms.state_dict(), "returns": dict(self._returns), "enabled": self.enabled}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.rms.load_state_dict(state["rms"])
+        self._returns = dict(state["returns"])
+        self.enabled = state["enabled"]

@@ -1,0 +1,101 @@
+"""Preallocated replay buffers and the beta-mixed minibatch of Algorithm 1."""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+
+class Batch(NamedTuple):
+    """A minibatch of transitions (NumPy, float32)."""
+
+    obs: np.ndarray
+    action: np.ndarray
+    reward: np.ndarray
+    next_obs: np.ndarray
+    terminated: np.ndarray  # 1 where the episode ended by termination (no bootstrap), 0 on truncation
+
+
+class ReplayBuffer:
+    """A ring buffer of (s, a, r, s', terminated) with every array preallocated at `capacity`."""
+
+    def __init__(self, capacity: int, n_obs: int, n_act: int) -> None:
+        if capacity <= 0:
+            raise ValueError(f"buffer capacity must be > 0, got {capacity}")
+        self.capacity = int(capacity)
+        self.obs = np.zeros((capacity, n_obs), dtype=np.float32)
+        self.next_obs = np.zeros((capacity, n_obs), dtype=np.float32)
+        self.action = np.zeros((capacity, n_act), dtype=np.float32)
+        self.reward = np.zeros(capacity, dtype=np.float32)
+        self.terminated = np.zeros(capacity, dtype=np.float32)
+        self.size = 0
+        self.position = 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add(self, obs: np.ndarray, action: np.ndarray, reward: float, next_obs: np.ndarray, terminated: bool) -> None:
+        """Store one transition, overwriting the oldest once full."""
+        i = self.position
+        self.obs[i] = obs
+        self.action[i] = action
+        self.reward[i] = reward
+        self.next_obs[i] = next_obs
+        self.terminated[i] = terminated
+        self.position = (i + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def sample_indices(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """`n` indices drawn uniformly with replacement."""
+        if self.size == 0:
+            raise ValueError("cannot sample from an empty buffer")
+        return rng.integers(0, self.size, size=n)
+
+    def gather(self, idx: np.ndarray) -> Batch:
+        """The transitions at `idx`."""
+        return Batch(self.obs[idx], self.action[idx], self.reward[idx], self.next_obs[idx], self.terminated[idx])
+
+    def state_dict(self) -> dict:
+        """The filled part of the buffer, for checkpoints."""
+        n = self.size
+        return {
+            "capacity": self.capacity,
+            "size": n,
+            "position": self.position,
+            "obs": self.obs[:n].copy(),
+            "next_obs": self.next_obs[:n].copy(),
+            "action": self.action[:n].copy(),
+            "reward": self.reward[:n].copy(),
+            "terminated": self.terminated[:n].copy(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore what `state_dict` returned (into a buffer of the same shape)."""
+        if state["capacity"] != self.capacity:
+            raise ValueError(f"buffer capacity {state['capacity']} in the checkpoint, {self.capacity} here")
+        n = state["size"]
+        for key in ("obs", "next_obs", "action", "reward", "terminated"):
+            getattr(self, key)[:n] = state[key]
+        self.size, self.position = n, state["position"]
+
+
+def expert_count(beta: float, batch_size: int) -> int:
+    """floor(beta M): how many samples of a minibatch come from the expert buffer D' (Algorithm 1)."""
+    return math.floor(beta * batch_size + 1e-9)
+
+
+def sample_mixed(
+    rollout: ReplayBuffer, expert: ReplayBuffer, beta: float, batch_size: int, rng: np.random.Generator
+) -> Batch:
+    """floor(beta M) transitions from the expert buffer D' and the rest from the rollout buffer D."""
+    n_expert = expert_count(beta, batch_size)
+    parts = []
+    if batch_size - n_expert > 0:
+        parts.append(rollout.gather(rollout.sample_indices(batch_size - n_expert, rng)))
+    if n_expert > 0:
+        parts.append(expert.gather(expert.sample_indices(n_expert, rng)))
+    if len(parts) == 1:
+        return parts[0]
+    return Batch(*(np.concatenate(fields) for fields in zip(*parts)))

@@ -1,0 +1,188 @@
+"""Training configuration: one dataclass, named presets, and validation with one-line errors."""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import inspect
+import math
+import textwrap
+from dataclasses import dataclass, fields
+from functools import cache
+from typing import Any
+
+from prosthetic_grasp.env.grasp_env import ACTION_MODES
+from prosthetic_grasp.env.observations import OBS_SETS
+
+
+class ConfigError(ValueError):
+    """A configuration mistake, reported in one line naming the field, the value and what is allowed."""
+
+
+@dataclass
+class TrainConfig:
+    """Everything a training run needs; saved as `config.json` in the run directory."""
+
+    preset: str = "paper"
+    """named starting point: paper (Table II, the paper's algorithm)"""
+    seed: int = 0
+    """seed of networks, replay sampling and environments"""
+    obs_set: str = "O0"
+    """observation set O0..O5 (paper Table III)"""
+    action_mode: str = "synergy"
+    """synergy (one command, the paper) or fingers (five)"""
+    beta: float = 0.3
+    """demo-use ratio: floor(beta M) of each minibatch comes from the expert buffer"""
+    episodes: int | None = 500
+    """budget in agent episodes (used unless frames is set)"""
+    frames: int | None = None
+    """budget in agent frames (environment steps of the policy); overrides episodes"""
+    lr: float = 3e-4
+    """learning rate of V, Q and the policy (Adam)"""
+    buffer_size: int = 1_000_000
+    """capacity of each replay buffer, D and D'"""
+    batch_size: int = 128
+    """minibatch size M"""
+    tau: float = 0.01
+    """Polyak coefficient of the target value network"""
+    gamma: float = 0.99
+    """discount factor"""
+    reward_scale: float = 5.0
+    """rewards are multiplied by this (the entropy temperature folded into the reward, alpha = 1/scale)"""
+    normalize_obs: bool = True
+    """normalize observations by running mean and std, clipped at 5 (the authors' implementation)"""
+    twin_q: bool = False
+    """two Q networks with clipped double-Q (modern SAC; off in the paper)"""
+    learn_alpha: bool = False
+    """learn the entropy temperature towards target_entropy (modern SAC; off in the paper)"""
+    target_entropy: float = -1.0
+    """target entropy per action dimension, when learn_alpha is on"""
+    hidden: int = 256
+    """units per hidden layer"""
+    layers: int = 2
+    """hidden layers per network"""
+    policy_steps: int = 1
+    """environment steps with the policy into D per iteration"""
+    expert_steps: int = 1
+    """environment steps with the expert into D' per iteration"""
+    gradient_steps: int = 1
+    """gradient steps per iteration"""
+    learning_starts: int = 1000
+    """agent frames collected before the first gradient step"""
+    epoch_frames: int = 1000
+    """frames per epoch (paper: 1000)"""
+    test_every_epochs: int = 10
+    """test the policy every this many epochs (paper: 10)"""
+    test_episodes: int = 10
+    """episodes per test, with the policy's mean action (paper: 10)"""
+    checkpoint_every_epochs: int = 10
+    """write a checkpoint every this many epochs"""
+    keep_checkpoints: int = 3
+    """how many of the newest checkpoints to keep"""
+    torch_threads: int = 1
+    """PyTorch CPU threads (1 is fastest for these small networks on 2 cores)"""
+
+    def budget_frames(self) -> int | None:
+        """The frame budget, or None when the budget is in episodes."""
+        return self.frames
+
+    def as_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "paper": {},
+}
+"""Overrides of the TrainConfig defaults for each named preset."""
+
+
+@cache
+def field_docs() -> dict[str, str]:
+    """The one-line docstring under each field of TrainConfig (used for --help)."""
+    tree = ast.parse(textwrap.dedent(inspect.getsource(TrainConfig)))
+    body = tree.body[0].body
+    docs = {}
+    for node, nxt in zip(body, body[1:]):
+        if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):
+            docs[node.target.id] = str(nxt.value.value)
+    return docs
+
+
+def field_types() -> dict[str, type]:
+    """The scalar type of each field (int, float, bool or str)."""
+    out = {}
+    for f in fields(TrainConfig):
+        t = str(f.type)
+        out[f.name] = bool if "bool" in t else int if "int" in t else float if "float" in t else str
+    return out
+
+
+def make_config(preset: str = "paper", **overrides: Any) -> TrainConfig:
+    """A validated config: the preset's values, then `overrides` (None values are ignored)."""
+    if preset not in PRESETS:
+        raise ConfigError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
+    known = {f.name for f in fields(TrainConfig)}
+    values: dict[str, Any] = {"preset": preset, **PRESETS[preset]}
+    for key, value in overrides.items():
+        if key not in known:
+            raise ConfigError(f"unknown config field {key!r}; see 'prosthetic-grasp train --help'")
+        if value is not None:
+            values[key] = value
+    if overrides.get("frames") is not None:
+        values["episodes"] = None
+    config = TrainConfig(**values)
+    validate(config)
+    return config
+
+
+def validate(c: TrainConfig) -> None:
+    """Raise ConfigError naming the first field that cannot work."""
+
+    def bad(name: str, allowed: str) -> ConfigError:
+        return ConfigError(f"{name}={getattr(c, name)!r} is not allowed: {allowed}")
+
+    if c.preset not in PRESETS:
+        raise bad("preset", f"choose one of {', '.join(PRESETS)}")
+    if c.obs_set not in OBS_SETS:
+        raise bad("obs_set", f"choose one of {', '.join(OBS_SETS)}")
+    if c.action_mode not in ACTION_MODES:
+        raise bad("action_mode", f"choose one of {', '.join(ACTION_MODES)}")
+    if not (isinstance(c.beta, int | float) and 0.0 <= c.beta <= 1.0):
+        raise bad("beta", "must be in [0, 1]")
+    if c.frames is None and c.episodes is None:
+        raise ConfigError("no budget: set episodes or frames")
+    for name in ("episodes", "frames"):
+        value = getattr(c, name)
+        if value is not None and (not isinstance(value, int) or value <= 0):
+            raise bad(name, "the budget must be a whole number > 0")
+    for name in ("lr", "reward_scale", "tau"):
+        value = getattr(c, name)
+        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            raise bad(name, "must be a finite number > 0")
+    if c.tau > 1:
+        raise bad("tau", "must be in (0, 1]")
+    if not 0 <= c.gamma < 1:
+        raise bad("gamma", "must be in [0, 1)")
+    for name in (
+        "buffer_size",
+        "batch_size",
+        "hidden",
+        "layers",
+        "policy_steps",
+        "epoch_frames",
+        "test_every_epochs",
+        "checkpoint_every_epochs",
+        "keep_checkpoints",
+        "torch_threads",
+    ):
+        value = getattr(c, name)
+        if not isinstance(value, int) or value <= 0:
+            raise bad(name, "must be a whole number > 0")
+    for name in ("expert_steps", "gradient_steps", "learning_starts", "test_episodes"):
+        value = getattr(c, name)
+        if not isinstance(value, int) or value < 0:
+            raise bad(name, "must be a whole number >= 0")
+    if c.beta > 0 and c.expert_steps == 0:
+        raise ConfigError(f"beta={c.beta} needs expert transitions: set expert_steps >= 1 or beta=0")
+    if c.beta < 1 and c.policy_steps == 0:
+        raise ConfigError("beta < 1 needs agent transitions: policy_steps >= 1")

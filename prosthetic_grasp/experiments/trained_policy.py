@@ -1,0 +1,64 @@
+"""A trained policy loaded from a run directory, acting from raw observations."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from prosthetic_grasp.agent.networks import TanhGaussianPolicy
+from prosthetic_grasp.experiments.checkpoint import CorruptCheckpointError, load_checkpoint
+
+
+class TrainedPolicy:
+    """Normalizes the observation, then takes the tanh of the Gaussian's mean (the test-time action)."""
+
+    def __init__(self, payload: dict[str, Any]) -> None:
+        cfg = payload["config"]
+        self.config = cfg
+        state = payload["policy"]
+        n_obs = state["trunk.0.weight"].shape[1]
+        n_act = state[f"trunk.{2 * cfg['layers']}.weight"].shape[0] // 2
+        self.policy = TanhGaussianPolicy(n_obs, n_act, cfg["hidden"], cfg["layers"])
+        self.policy.load_state_dict(state)
+        self.policy.eval()
+        self.obs_mean = np.asarray(payload["obs_mean"], dtype=np.float32)
+        self.obs_inv_std = np.asarray(payload["obs_inv_std"], dtype=np.float32)
+        self.obs_clip = float(payload["obs_clip"])
+        self.n_obs, self.n_act = n_obs, n_act
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> TrainedPolicy:
+        """From a policy.pt written by training, or from a checkpoint."""
+        path = Path(path)
+        if path.parent.name == "checkpoints":
+            state = load_checkpoint(path)
+            from prosthetic_grasp.agent.normalization import ObservationNormalizer
+
+            norm = ObservationNormalizer(1)
+            norm.load_state_dict(state["normalizer"])
+            mean, inv_std = norm.scale()
+            payload = {
+                "policy": state["agent"]["policy"],
+                "obs_mean": mean,
+                "obs_inv_std": inv_std,
+                "obs_clip": norm.clip if norm.enabled else float("inf"),
+                "config": state["config"],
+            }
+            return cls(payload)
+        try:
+            payload = torch.load(path, weights_only=False)
+        except Exception as exc:  # noqa: BLE001
+            raise CorruptCheckpointError(f"{path}: cannot be loaded ({type(exc).__name__})") from None
+        return cls(payload)
+
+    def normalize(self, obs: np.ndarray) -> np.ndarray:
+        return np.clip((obs - self.obs_mean) * self.obs_inv_std, -self.obs_clip, self.obs_clip).astype(np.float32)
+
+    def __call__(self, obs: np.ndarray, info: Mapping[str, Any] | None = None) -> np.ndarray:
+        with torch.no_grad():
+            x = torch.as_tensor(self.normalize(np.asarray(obs))).unsqueeze(0)
+            return self.policy.mean_action(x).squeeze(0).numpy()

@@ -1,0 +1,327 @@
+"""The training loop of Algorithm 1: SAC with a rollout buffer D and an expert buffer D' mixed at ratio beta.
+
+This is the one place that wires the environment, the scripted expert and the learner together.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import pickle
+import random
+import time
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from prosthetic_grasp.agent.normalization import ObservationNormalizer
+from prosthetic_grasp.agent.replay_buffer import ReplayBuffer, sample_mixed
+from prosthetic_grasp.agent.sac import SAC, SACSettings
+from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+from prosthetic_grasp.experiments.checkpoint import (
+    atomic_write_bytes,
+    atomic_write_text,
+    load_latest_valid,
+    package_versions,
+    save_checkpoint,
+)
+from prosthetic_grasp.experiments.config import TrainConfig
+from prosthetic_grasp.expert.scripted_expert import ScriptedExpert
+
+EXPERT_SEED_OFFSET = 1_000_003  # the expert's environment draws its own reaches
+TEST_SEED_OFFSET = 2_000_003  # test episodes use fresh reaches no training episode sees
+
+METRIC_FIELDS = (
+    "epoch", "frames", "agent_episodes", "expert_episodes", "updates", "test_return", "test_success",
+    "train_return", "train_success", "loss_v", "loss_q", "loss_pi", "alpha", "wall_time_s",
+)  # fmt: skip
+
+
+def make_env(config: TrainConfig, **kwargs: Any) -> ProstheticGraspEnv:
+    """The environment a run trains and tests on."""
+    return ProstheticGraspEnv(obs_set=config.obs_set, action_mode=config.action_mode, **kwargs)
+
+
+def sac_settings(config: TrainConfig) -> SACSettings:
+    """The update's hyperparameters from a run config."""
+    return SACSettings(
+        lr=config.lr, gamma=config.gamma, tau=config.tau, reward_scale=config.reward_scale, hidden=config.hidden,
+        layers=config.layers, twin_q=config.twin_q, learn_alpha=config.learn_alpha,
+        target_entropy=config.target_entropy * (5 if config.action_mode == "fingers" else 1),
+    )  # fmt: skip
+
+
+@dataclass
+class _Stream:
+    """One environment collecting transitions: its env, current observation and info, episode tallies."""
+
+    env: ProstheticGraspEnv
+    obs: np.ndarray
+    info: dict
+    episodes: int = 0
+    episode_return: float = 0.0
+
+
+class Trainer:
+    """Runs Algorithm 1 for a config into a run directory, with checkpoints it can resume from."""
+
+    def __init__(self, config: TrainConfig, run_dir: Path) -> None:
+        self.config = c = config
+        self.run_dir = Path(run_dir)
+        torch.set_num_threads(c.torch_threads)
+        random.seed(c.seed)
+        np.random.seed(c.seed % 2**32)
+        torch.manual_seed(c.seed)
+        self.rng = np.random.default_rng(c.seed)
+
+        agent_env = make_env(c)
+        expert_env = make_env(c)
+        n_obs, n_act = agent_env.observation_space.shape[0], agent_env.action_space.shape[0]
+        self.agent = SAC(n_obs, n_act, sac_settings(c), seed=c.seed)
+        self.expert = ScriptedExpert(n_actions=n_act)
+        self.rollout_buffer = ReplayBuffer(c.buffer_size, n_obs, n_act)
+        self.expert_buffer = ReplayBuffer(c.buffer_size, n_obs, n_act)
+        self.normalizer = ObservationNormalizer(n_obs, enabled=c.normalize_obs)
+        self.test_env = make_env(c)
+
+        obs, info = agent_env.reset(seed=c.seed)
+        self.agent_stream = _Stream(agent_env, obs, info)
+        obs, info = expert_env.reset(seed=c.seed + EXPERT_SEED_OFFSET)
+        self.expert_stream = _Stream(expert_env, obs, info)
+        self.normalizer.update(self.agent_stream.obs)
+        self.normalizer.update(self.expert_stream.obs)
+
+        self.frames = 0
+        self.tests = 0
+        self.metrics: list[dict[str, Any]] = []
+        self.recent_returns: deque[float] = deque(maxlen=10)
+        self.recent_success: deque[bool] = deque(maxlen=10)
+        self.last_losses: dict[str, float] = {}
+        self.best_test_success = -1.0
+        self.wall_time = 0.0
+
+    # ------------------------------------------------------------------------------------------
+    # Collection.
+    def _policy_action(self, obs: np.ndarray) -> np.ndarray:
+        return self.agent.act(self.normalizer(obs))
+
+    def _collect(self, stream: _Stream, buffer: ReplayBuffer, expert: bool) -> None:
+        action = self.expert(stream.obs, stream.info) if expert else self._policy_action(stream.obs)
+        next_obs, reward, terminated, truncated, info = stream.env.step(action)
+        buffer.add(stream.obs, action, reward, next_obs, terminated)  # D' stores the action the expert executed
+        self.normalizer.update(next_obs)
+        stream.episode_return += reward
+        if terminated or truncated:
+            stream.episodes += 1
+            if not expert:
+                self.recent_returns.append(stream.episode_return)
+                self.recent_success.append(bool(info["is_success"]))
+            stream.episode_return = 0.0
+            next_obs, info = stream.env.reset()
+            self.normalizer.update(next_obs)
+        stream.obs, stream.info = next_obs, info
+
+    def _gradient_step(self) -> None:
+        c = self.config
+        batch = sample_mixed(self.rollout_buffer, self.expert_buffer, c.beta, c.batch_size, self.rng)
+        batch = batch._replace(obs=self.normalizer(batch.obs), next_obs=self.normalizer(batch.next_obs))
+        self.last_losses = self.agent.update(batch)
+
+    # ------------------------------------------------------------------------------------------
+    def test(self) -> tuple[float, float]:
+        """Mean return and success rate of the mean action over `test_episodes` fresh episodes."""
+        c = self.config
+        returns, successes = [], []
+        for i in range(c.test_episodes):
+            obs, info = self.test_env.reset(seed=c.seed + TEST_SEED_OFFSET + 1000 * self.tests + i)
+            total, done = 0.0, False
+            while not done:
+                action = self.agent.act(self.normalizer(obs), deterministic=True)
+                obs, reward, terminated, truncated, info = self.test_env.step(action)
+                total += reward
+                done = terminated or truncated
+            returns.append(total)
+            successes.append(info["is_success"])
+        self.tests += 1
+        return float(np.mean(returns)) if returns else 0.0, float(np.mean(successes)) if successes else 0.0
+
+    def done(self) -> bool:
+        """Whether the budget is spent."""
+        c = self.config
+        if c.frames is not None:
+            return self.frames >= c.frames
+        return self.agent_stream.episodes >= c.episodes
+
+    def run(self, progress: bool = True) -> dict[str, Any]:
+        """Train until the budget is spent; returns the last metrics row."""
+        c = self.config
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(self.run_dir / "config.json", json.dumps(c.as_dict(), indent=1))
+        total = c.frames if c.frames is not None else c.episodes
+        unit = "frame" if c.frames is not None else "episode"
+        bar = tqdm(total=total, unit=unit, disable=not progress, dynamic_ncols=True, desc=self.run_dir.name)
+        bar.update(self.frames if c.frames is not None else self.agent_stream.episodes)
+        self._writer = self._tensorboard()
+        started = time.perf_counter() - self.wall_time
+        steps_per_epoch_check = c.epoch_frames
+        try:
+            while not self.done():
+                before = self.frames if c.frames is not None else self.agent_stream.episodes
+                for _ in range(c.policy_steps):
+                    self._collect(self.agent_stream, self.rollout_buffer, expert=False)
+                    self.frames += 1
+                if c.beta > 0:
+                    for _ in range(c.expert_steps):
+                        self._collect(self.expert_stream, self.expert_buffer, expert=True)
+                if self.frames >= c.learning_starts:
+                    for _ in range(c.gradient_steps):
+                        self._gradient_step()
+                after = self.frames if c.frames is not None else self.agent_stream.episodes
+                bar.update(after - before)
+                if self.frames % steps_per_epoch_check < c.policy_steps:
+                    epoch = self.frames // c.epoch_frames
+                    self.wall_time = time.perf_counter() - started
+                    if epoch % c.test_every_epochs == 0:
+                        row = self._record_test(epoch)
+                        bar.set_postfix(test_return=f"{row['test_return']:.1f}", success=f"{row['test_success']:.0%}",
+                                        episodes=self.agent_stream.episodes)  # fmt: skip
+                    if epoch % c.checkpoint_every_epochs == 0:
+                        self.save()
+            self.wall_time = time.perf_counter() - started
+            if not self.metrics or self.metrics[-1]["frames"] != self.frames:
+                self._record_test(self.frames / c.epoch_frames)
+            self.save()
+            self.save_policy(self.run_dir / "policy.pt")
+        finally:
+            bar.close()
+            self._writer.close()
+        return self.metrics[-1]
+
+    # ------------------------------------------------------------------------------------------
+    # Records.
+    def _record_test(self, epoch: float) -> dict[str, Any]:
+        test_return, test_success = self.test()
+        row = {
+            "epoch": epoch,
+            "frames": self.frames,
+            "agent_episodes": self.agent_stream.episodes,
+            "expert_episodes": self.expert_stream.episodes,
+            "updates": self.agent.updates,
+            "test_return": test_return,
+            "test_success": test_success,
+            "train_return": float(np.mean(self.recent_returns)) if self.recent_returns else 0.0,
+            "train_success": float(np.mean(self.recent_success)) if self.recent_success else 0.0,
+            "loss_v": self.last_losses.get("loss_v", float("nan")),
+            "loss_q": self.last_losses.get("loss_q", float("nan")),
+            "loss_pi": self.last_losses.get("loss_pi", float("nan")),
+            "alpha": self.agent.alpha,
+            "wall_time_s": round(self.wall_time, 2),
+        }
+        self.metrics.append(row)
+        for key in ("test_return", "test_success", "train_return", "loss_v", "loss_q", "loss_pi", "alpha"):
+            self._writer.add_scalar(key, row[key], self.frames)
+        self._writer.flush()
+        self._write_metrics_csv()
+        if test_success > self.best_test_success:
+            self.best_test_success = test_success
+            self.save_policy(self.run_dir / "best_policy.pt")
+        self._write_learning_curve()
+        return row
+
+    def _tensorboard(self):
+        from torch.utils.tensorboard import SummaryWriter
+
+        return SummaryWriter(str(self.run_dir / "tensorboard"), purge_step=self.frames or None)
+
+    def _write_metrics_csv(self) -> None:
+        buf = io.StringIO()
+        writer = csv.DictWriter(buf, fieldnames=METRIC_FIELDS)
+        writer.writeheader()
+        writer.writerows(self.metrics)
+        atomic_write_text(self.run_dir / "metrics.csv", buf.getvalue())
+
+    def _write_learning_curve(self) -> None:
+        from prosthetic_grasp.experiments.plots import learning_curve_png
+
+        learning_curve_png(self.metrics, self.run_dir / "learning_curve.png", title=self.run_dir.name)
+
+    # ------------------------------------------------------------------------------------------
+    # Saving and resuming.
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to continue exactly where the run is."""
+        return {
+            "config": self.config.as_dict(),
+            "versions": package_versions(),
+            "agent": self.agent.state_dict(),
+            "rollout_buffer": self.rollout_buffer.state_dict(),
+            "expert_buffer": self.expert_buffer.state_dict(),
+            "normalizer": self.normalizer.state_dict(),
+            "rng": self.rng.bit_generator.state,
+            "python_rng": random.getstate(),
+            "numpy_rng": np.random.get_state(),
+            "torch_rng": torch.get_rng_state(),
+            "streams": pickle.dumps((self.agent_stream, self.expert_stream)),
+            "counters": {"frames": self.frames, "tests": self.tests, "wall_time": self.wall_time,
+                         "best_test_success": self.best_test_success},
+            "recent": (list(self.recent_returns), list(self.recent_success)),
+            "last_losses": self.last_losses,
+            "metrics": self.metrics,
+        }  # fmt: skip
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore what `state_dict` returned."""
+        self.agent.load_state_dict(state["agent"])
+        self.rollout_buffer.load_state_dict(state["rollout_buffer"])
+        self.expert_buffer.load_state_dict(state["expert_buffer"])
+        self.normalizer.load_state_dict(state["normalizer"])
+        self.rng.bit_generator.state = state["rng"]
+        random.setstate(state["python_rng"])
+        np.random.set_state(state["numpy_rng"])
+        torch.set_rng_state(state["torch_rng"])
+        self.agent_stream, self.expert_stream = pickle.loads(state["streams"])
+        counters = state["counters"]
+        self.frames, self.tests = counters["frames"], counters["tests"]
+        self.wall_time, self.best_test_success = counters["wall_time"], counters["best_test_success"]
+        self.recent_returns = deque(state["recent"][0], maxlen=10)
+        self.recent_success = deque(state["recent"][1], maxlen=10)
+        self.last_losses = state["last_losses"]
+        self.metrics = state["metrics"]
+
+    def save(self) -> Path:
+        """Write a checkpoint of the whole run."""
+        return save_checkpoint(self.run_dir, self.state_dict(), self.frames, self.config.keep_checkpoints)
+
+    def resume(self) -> bool:
+        """Load the newest valid checkpoint; False when there is none."""
+        for folder in (self.run_dir, self.run_dir / "checkpoints"):
+            for leftover in folder.glob(".*"):  # temporary files of a write that was killed
+                if leftover.is_file():
+                    leftover.unlink()
+        found = load_latest_valid(self.run_dir)
+        if found is None:
+            return False
+        self.load_state_dict(found[0])
+        return True
+
+    def save_policy(self, path: Path) -> None:
+        """The policy with its observation normalization, for evaluation and export."""
+        mean, inv_std = self.normalizer.scale()
+        payload = {
+            "policy": self.agent.policy.state_dict(),
+            "obs_mean": mean,
+            "obs_inv_std": inv_std,
+            "obs_clip": self.normalizer.clip if self.config.normalize_obs else float("inf"),
+            "config": self.config.as_dict(),
+            "frames": self.frames,
+            "agent_episodes": self.agent_stream.episodes,
+            "versions": package_versions(),
+        }
+        buf = io.BytesIO()
+        torch.save(payload, buf)
+        atomic_write_bytes(path, buf.getvalue())

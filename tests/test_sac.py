@@ -1,0 +1,111 @@
+"""The SAC update: eqs. (1)-(4) on a tiny case, targets, and divergence."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from prosthetic_grasp.agent.replay_buffer import Batch
+from prosthetic_grasp.agent.sac import SAC, SACSettings, TrainingDivergedError
+
+
+def _batch(n=4, n_obs=3, seed=0, terminated=None):
+    rng = np.random.default_rng(seed)
+    return Batch(
+        rng.standard_normal((n, n_obs)).astype(np.float32),
+        rng.uniform(-0.9, 0.9, (n, 1)).astype(np.float32),
+        rng.uniform(0, 1, n).astype(np.float32),
+        rng.standard_normal((n, n_obs)).astype(np.float32),
+        np.zeros(n, np.float32) if terminated is None else np.asarray(terminated, np.float32),
+    )
+
+
+def _np_mlp(net, x):
+    """Forward pass of an nn.Sequential of Linear/ReLU layers in NumPy."""
+    for layer in net:
+        if isinstance(layer, torch.nn.Linear):
+            x = x @ layer.weight.detach().numpy().T + layer.bias.detach().numpy()
+        else:
+            x = np.maximum(x, 0.0)
+    return x
+
+
+@pytest.mark.parametrize("reward_scale", [1.0, 5.0])
+def test_losses_equal_hand_computed_values(reward_scale):
+    torch.manual_seed(0)
+    sac = SAC(3, 1, SACSettings(hidden=4, layers=1, reward_scale=reward_scale, gamma=0.9))
+    batch = _batch()
+    sac.generator.manual_seed(123)
+    losses = sac.losses(batch)
+    noise = torch.randn(4, 1, generator=torch.Generator().manual_seed(123)).numpy()  # the policy's draw
+
+    s, a, r, s2, term = batch
+    mean, log_std = np.split(_np_mlp(sac.policy.trunk, s), 2, axis=1)
+    log_std = np.clip(log_std, -20, 2)
+    u = mean + np.exp(log_std) * noise
+    new_a = np.tanh(u)
+    log_pi = (-0.5 * noise**2 - log_std - 0.5 * math.log(2 * math.pi) - np.log(1 - np.tanh(u) ** 2)).sum(1)
+    q_new = _np_mlp(sac.q.critics[0], np.concatenate([s, new_a], 1))[:, 0]
+    v = _np_mlp(sac.value.net, s)[:, 0]
+    v_next = _np_mlp(sac.value_target.net, s2)[:, 0]
+    q = _np_mlp(sac.q.critics[0], np.concatenate([s, a], 1))[:, 0]
+
+    expected_v = np.mean(0.5 * (v - (q_new - log_pi)) ** 2)  # eq. (1)
+    q_hat = reward_scale * r + 0.9 * (1 - term) * v_next  # eq. (3)
+    expected_q = np.mean(0.5 * (q - q_hat) ** 2)  # eq. (2)
+    expected_pi = np.mean(log_pi - q_new)  # eq. (4) up to log Z
+    assert float(losses["loss_v"].detach()) == pytest.approx(expected_v, rel=1e-4, abs=1e-6)
+    assert float(losses["loss_q"].detach()) == pytest.approx(expected_q, rel=1e-4, abs=1e-6)
+    assert float(losses["loss_pi"].detach()) == pytest.approx(expected_pi, rel=1e-4, abs=1e-6)
+
+
+def test_termination_stops_bootstrapping_but_truncation_does_not():
+    torch.manual_seed(0)
+    sac = SAC(3, 1, SACSettings(hidden=8, layers=1))
+    with torch.no_grad():
+        for p in sac.value_target.parameters():
+            p.zero_()
+        sac.value_target.net[-1].bias.fill_(10.0)  # V_target(s') = 10 everywhere
+        for p in sac.q.parameters():
+            p.zero_()  # Q = 0, so loss_q = 0.5 mean(q_hat^2)
+    batch = _batch(terminated=[1, 1, 0, 0])._replace(reward=np.zeros(4, np.float32))
+    loss_q = float(sac.losses(batch)["loss_q"])
+    assert loss_q == pytest.approx(0.5 * (0 + 0 + 9.9**2 + 9.9**2) / 4, rel=1e-5)
+
+
+def test_update_moves_each_network_and_polyak_averages_the_target():
+    torch.manual_seed(0)
+    sac = SAC(3, 1, SACSettings(hidden=8, layers=1, tau=0.25))
+    before = {k: [p.detach().clone() for p in getattr(sac, k).parameters()] for k in ("value", "q", "policy")}
+    target_before = [p.detach().clone() for p in sac.value_target.parameters()]
+    sac.update(_batch())
+    for key, params in before.items():
+        assert any(not torch.equal(a, b) for a, b in zip(params, getattr(sac, key).parameters())), key
+    for t_old, t_new, v in zip(target_before, sac.value_target.parameters(), sac.value.parameters()):
+        torch.testing.assert_close(t_new, 0.75 * t_old + 0.25 * v.detach())
+
+
+def test_policy_loss_does_not_change_q():
+    torch.manual_seed(0)
+    sac = SAC(3, 1, SACSettings(hidden=8, layers=1))
+    losses = sac.losses(_batch())
+    grads = torch.autograd.grad(losses["loss_pi"], list(sac.q.parameters()), allow_unused=True)
+    assert all(g is None for g in grads)
+
+
+@pytest.mark.parametrize("twin_q,learn_alpha", [(True, False), (True, True), (False, True)])
+def test_modern_variants_update_and_learn_alpha(twin_q, learn_alpha):
+    torch.manual_seed(0)
+    sac = SAC(3, 1, SACSettings(hidden=8, layers=1, twin_q=twin_q, learn_alpha=learn_alpha))
+    assert len(sac.q.critics) == (2 if twin_q else 1)
+    out = sac.update(_batch())
+    assert all(math.isfinite(v) for v in out.values())
+    assert (sac.alpha != 1.0) == learn_alpha
+
+
+def test_non_finite_loss_raises_a_named_error():
+    sac = SAC(3, 1, SACSettings(hidden=8, layers=1))
+    batch = _batch()._replace(reward=np.full(4, np.nan, np.float32))
+    with pytest.raises(TrainingDivergedError, match="non-finite"):
+        sac.update(batch)

@@ -1,0 +1,195 @@
+"""Training runs: determinism, exact resume, SIGKILL safety, corrupt checkpoints, CLI errors, evaluation."""
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from prosthetic_grasp.cli import main
+from prosthetic_grasp.experiments.checkpoint import list_checkpoints, load_checkpoint
+from prosthetic_grasp.experiments.config import make_config
+from prosthetic_grasp.experiments.training import Trainer
+
+TINY = dict(
+    frames=600, learning_starts=100, epoch_frames=100, test_every_epochs=2, test_episodes=1,
+    checkpoint_every_epochs=2, buffer_size=5000, hidden=32, batch_size=32,
+)  # fmt: skip
+TINY_FLAGS = [f"--{k.replace('_', '-')}={v}" for k, v in TINY.items()]
+
+
+def _params(trainer):
+    return torch.cat([p.detach().flatten() for p in trainer.agent.policy.parameters()])
+
+
+def _policy_file_params(path):
+    state = torch.load(path, weights_only=False)["policy"]
+    return torch.cat([v.flatten() for v in state.values()])
+
+
+def test_same_seed_gives_identical_parameters(tmp_path):
+    a = Trainer(make_config(seed=3, **TINY), tmp_path / "a")
+    b = Trainer(make_config(seed=3, **TINY), tmp_path / "b")
+    a.run(progress=False)
+    b.run(progress=False)
+    assert torch.equal(_params(a), _params(b))
+    assert [r["test_return"] for r in a.metrics] == [r["test_return"] for r in b.metrics]
+    c = Trainer(make_config(seed=4, **TINY), tmp_path / "c")
+    c.run(progress=False)
+    assert not torch.equal(_params(a), _params(c))
+
+
+def test_resume_from_the_middle_finishes_bit_for_bit_like_the_uninterrupted_run(tmp_path, monkeypatch):
+    full = Trainer(make_config(seed=1, **TINY), tmp_path / "full")
+    full.run(progress=False)
+
+    first = Trainer(make_config(seed=1, **TINY), tmp_path / "split")
+    collect = first._collect
+
+    def interrupted(*args, **kwargs):
+        if first.frames == 450:
+            raise KeyboardInterrupt  # Ctrl-C between the checkpoints at 400 and 600 frames
+        collect(*args, **kwargs)
+
+    monkeypatch.setattr(first, "_collect", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        first.run(progress=False)
+    # Scramble every global RNG: resume must restore what it needs.
+    random.seed(99), np.random.seed(99), torch.manual_seed(99)
+    second = Trainer(make_config(seed=1, **TINY), tmp_path / "split")
+    assert second.resume() and second.frames == 400
+    second.run(progress=False)
+    assert torch.equal(_params(full), _params(second))
+    assert full.rollout_buffer.size == second.rollout_buffer.size
+    np.testing.assert_array_equal(full.rollout_buffer.obs, second.rollout_buffer.obs)
+    strip = [{k: v for k, v in r.items() if k != "wall_time_s"} for r in full.metrics]
+    assert strip == [{k: v for k, v in r.items() if k != "wall_time_s"} for r in second.metrics]
+
+
+def test_checkpoint_holds_everything_and_a_corrupt_one_falls_back(tmp_path, capsys):
+    t = Trainer(make_config(seed=0, **TINY), tmp_path / "run")
+    t.run(progress=False)
+    ckpts = list_checkpoints(tmp_path / "run")
+    assert len(ckpts) == 3  # keep_checkpoints
+    state = load_checkpoint(ckpts[0])
+    for key in ("agent", "rollout_buffer", "expert_buffer", "normalizer", "rng", "python_rng", "numpy_rng",
+                "torch_rng", "streams", "counters", "versions"):  # fmt: skip
+        assert key in state
+    assert {"v_opt", "q_opt", "pi_opt", "value_target"} <= set(state["agent"])
+    meta = json.loads(ckpts[0].with_suffix(".json").read_text())
+    assert meta["versions"]["torch"] == torch.__version__.split("+")[0] or meta["versions"]["torch"]
+    # Truncate the newest: resume reports it in one line and takes the previous one.
+    data = ckpts[0].read_bytes()
+    ckpts[0].write_bytes(data[: len(data) // 2])
+    again = Trainer(make_config(seed=0, **TINY), tmp_path / "run")
+    assert again.resume()
+    assert again.frames == load_checkpoint(ckpts[1])["counters"]["frames"]
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and ckpts[0].name in err[0] and "corrupt" in err[0]
+
+
+def test_training_process_killed_at_a_random_moment_resumes_and_matches(tmp_path):
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    reference = tmp_path / "reference"
+    cmd = [sys.executable, "-m", "prosthetic_grasp.cli", "train", "--no-progress", "--seed", "2", *TINY_FLAGS]
+    subprocess.run([*cmd, "--out", str(reference)], check=True, env=env, capture_output=True)
+    run = tmp_path / "killed"
+    proc = subprocess.Popen([*cmd, "--out", str(run)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while not (run / "config.json").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(random.Random(os.getpid()).uniform(0.0, 4.0))  # somewhere inside the run
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    for ckpt in list_checkpoints(run):  # whatever survived is valid, or it is skipped with a warning
+        if ckpt.with_suffix(".json").exists():
+            load_checkpoint(ckpt)
+    resume = [sys.executable, "-m", "prosthetic_grasp.cli", "train", "--no-progress", "--resume", str(run)]
+    done = subprocess.run(resume, env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert torch.equal(_policy_file_params(reference / "policy.pt"), _policy_file_params(run / "policy.pt"))
+    assert not [p for p in run.rglob(".*") if p.is_file()]  # no half-written temporary files left
+
+
+@pytest.mark.parametrize(
+    "flags,needle",
+    [
+        (["--beta", "1.5"], "beta=1.5"),
+        (["--beta", "-0.1"], "beta=-0.1"),
+        (["--obs-set", "O9"], "obs_set='O9'"),
+        (["--preset", "turbo"], "unknown preset 'turbo'"),
+        (["--lr", "0"], "lr=0.0"),
+        (["--lr=-1e-3"], "lr=-0.001"),
+        (["--frames", "0"], "frames=0"),
+        (["--episodes", "0"], "episodes=0"),
+        (["--no-such-field", "3"], "unrecognized arguments: --no-such-field"),
+    ],
+)
+def test_bad_config_is_one_line_exit_2_before_any_work(tmp_path, flags, needle):
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "prosthetic_grasp.cli", "train", "--out", str(out), *flags],
+                          capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 2
+    assert needle in proc.stderr and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_existing_run_is_not_overwritten_without_resume(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", "--no-progress", "--out", str(out), *TINY_FLAGS]) == 0
+    before = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
+    assert main(["train", "--no-progress", "--out", str(out), *TINY_FLAGS]) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert before == {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
+    # The run directory has what a user looks for.
+    for name in ("config.json", "metrics.csv", "learning_curve.png", "policy.pt", "best_policy.pt"):
+        assert (out / name).exists(), name
+    assert list((out / "tensorboard").iterdir())
+    # evaluate reads it.
+    assert main(["evaluate", str(out), "--episodes", "2", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert set(result) == {"success_rate", "mean_return", "episodes"} and result["episodes"] == 2
+    assert main(["evaluate", str(tmp_path / "nothing")]) == 2
+
+
+def test_nan_loss_stops_with_a_named_error_keeping_the_last_checkpoint(tmp_path, monkeypatch):
+    from prosthetic_grasp.agent.sac import TrainingDivergedError
+
+    t = Trainer(make_config(seed=0, **TINY), tmp_path / "run")
+    original = t.agent.losses
+
+    def poisoned(batch):
+        out = original(batch)
+        if t.frames > 450:
+            out["loss_q"] = out["loss_q"] * float("nan")
+        return out
+
+    monkeypatch.setattr(t.agent, "losses", poisoned)
+    with pytest.raises(TrainingDivergedError):
+        t.run(progress=False)
+    ckpts = list_checkpoints(tmp_path / "run")
+    assert ckpts and load_checkpoint(ckpts[0])["counters"]["frames"] == 400
+
+
+@pytest.mark.slow
+def test_shortened_paper_run_learns_to_grasp_far_more_often_than_random(tmp_path):
+    from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+    from prosthetic_grasp.experiments.rollout import run_episodes
+    from prosthetic_grasp.experiments.trained_policy import TrainedPolicy
+    from prosthetic_grasp.expert import RandomPolicy
+
+    out = tmp_path / "run"
+    assert main(["train", "--no-progress", "--out", str(out), "--frames", "30000", "--seed", "0"]) == 0
+    env = ProstheticGraspEnv()
+    learned = run_episodes(env, TrainedPolicy.from_file(out / "best_policy.pt"), 30, seed=777, progress=False)
+    random_policy = run_episodes(env, RandomPolicy(seed=0), 30, seed=777, progress=False)
+    assert learned.success_rate >= random_policy.success_rate + 0.5
+    assert Path(out / "learning_curve.png").stat().st_size > 1000
