@@ -187,7 +187,15 @@ def _cmd_train(args: argparse.Namespace) -> int:
                   file=sys.stderr)  # fmt: skip
         else:
             print(f"no valid checkpoint in {run_dir}: starting it from the beginning", file=sys.stderr)
-    row = trainer.run(progress=not args.no_progress)
+    from prosthetic_grasp.agent.sac import TrainingDivergedError
+    from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError
+
+    try:
+        row = trainer.run(progress=not args.no_progress)
+    except (TrainingDivergedError, PhysicsDivergenceError) as exc:
+        print(f"prosthetic-grasp train: stopped: {exc}; the checkpoints in {run_dir}/checkpoints are kept",
+              file=sys.stderr)  # fmt: skip
+        return 1
     print(
         f"run {run_dir}: {row['agent_episodes']} agent episodes, {row['frames']} frames, "
         f"test return {row['test_return']:.1f}, test success {row['test_success']:.0%}, "

@@ -1,0 +1,102 @@
+"""Learning benchmark: agent episodes and wall-clock to 95 % test success, over seeds, per setting.
+
+Each (setting, seed) is one `prosthetic-grasp train` run directory under --out; a run that exists is
+resumed, a finished one is only read, so the benchmark can be stopped and started again. Settings:
+  paper       the paper preset (Table II, beta 0.3)
+  rl-only     the same with beta 0 (no expert buffer)
+
+    python benchmarks/learning.py --settings paper rl-only --seeds 0 1 2 --episodes 500 --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from machine import describe_machine  # noqa: E402
+
+SETTINGS = {
+    "paper": ["--preset", "paper"],
+    "rl-only": ["--preset", "paper", "--beta", "0"],
+    "twin-alpha": ["--preset", "paper", "--twin-q", "--learn-alpha", "--reward-scale", "1"],
+}
+
+
+def run_one(setting: str, seed: int, episodes: int, out: Path) -> Path:
+    run_dir = out / f"{setting}-seed{seed}"
+    if (run_dir / "policy.pt").exists():
+        return run_dir
+    cli = [sys.executable, "-m", "prosthetic_grasp.cli", "train", "--no-progress"]
+    if (run_dir / "config.json").exists():
+        cmd = [*cli, "--resume", str(run_dir)]
+    else:
+        cmd = [*cli, *SETTINGS[setting], "--seed", str(seed), "--episodes", str(episodes), "--out", str(run_dir)]
+    subprocess.run(cmd, check=True)
+    return run_dir
+
+
+def summarize(run_dir: Path, target_return: float = 40.0, target_success: float = 0.95) -> dict:
+    rows = list(csv.DictReader((run_dir / "metrics.csv").open()))
+    hit = next((r for r in rows if float(r["test_return"]) >= target_return
+                and float(r["test_success"]) >= target_success), None)  # fmt: skip
+    last = rows[-1]
+    return {
+        "run": run_dir.name,
+        "episodes_to_target": int(hit["agent_episodes"]) if hit else None,
+        "minutes_to_target": round(float(hit["wall_time_s"]) / 60, 1) if hit else None,
+        "max_test_return": max(float(r["test_return"]) for r in rows),
+        "final_test_return": float(last["test_return"]),
+        "final_test_success": float(last["test_success"]),
+        "episodes": int(last["agent_episodes"]),
+        "minutes": round(float(last["wall_time_s"]) / 60, 1),
+    }
+
+
+def evaluate(run_dir: Path, episodes: int) -> dict:
+    cmd = [sys.executable, "-m", "prosthetic_grasp.cli", "evaluate", str(run_dir), "--checkpoint", "best",
+           "--episodes", str(episodes), "--json"]  # fmt: skip
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--settings", nargs="+", default=["paper", "rl-only"], choices=list(SETTINGS))
+    p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    p.add_argument("--episodes", type=int, default=500)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--eval-episodes", type=int, default=100)
+    p.add_argument("--out", type=Path, default=Path("runs/benchmark-learning"))
+    args = p.parse_args()
+    jobs = [(s, seed) for s in args.settings for seed in args.seeds]
+    with ThreadPoolExecutor(args.workers) as pool:
+        run_dirs = list(pool.map(lambda j: run_one(j[0], j[1], args.episodes, args.out), jobs))
+    print(f"machine: {describe_machine()}")
+    print("command: python benchmarks/learning.py " + " ".join(sys.argv[1:]))
+    results = []
+    for (setting, seed), run_dir in zip(jobs, run_dirs):
+        row = {"setting": setting, "seed": seed, **summarize(run_dir), **{
+            f"eval_{k}": v for k, v in evaluate(run_dir, args.eval_episodes).items() if k != "episodes"}}  # fmt: skip
+        results.append(row)
+        print(json.dumps(row))
+    for setting in args.settings:
+        eps = [r["episodes_to_target"] for r in results if r["setting"] == setting]
+        reached = [e for e in eps if e is not None]
+        mins = [r["minutes_to_target"] for r in results if r["setting"] == setting and r["minutes_to_target"]]
+        print(f"{setting}: reached return >= 40 and success >= 95 % on {len(reached)}/{len(eps)} seeds; "
+              f"episodes to target median {np.median(reached) if reached else float('nan'):.0f} "
+              f"(range {min(reached, default=0)}-{max(reached, default=0)}); "
+              f"minutes median {np.median(mins) if mins else float('nan'):.1f}")  # fmt: skip
+    (args.out / "summary.json").write_text(json.dumps(results, indent=1))
+
+
+if __name__ == "__main__":
+    main()
