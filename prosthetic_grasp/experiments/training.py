@@ -165,7 +165,9 @@ class Trainer:
         atomic_write_text(self.run_dir / "config.json", json.dumps(c.as_dict(), indent=1))
         total = c.frames if c.frames is not None else c.episodes
         unit = "frame" if c.frames is not None else "episode"
-        bar = tqdm(total=total, unit=unit, disable=not progress, dynamic_ncols=True, desc=self.run_dir.name)
+        bar = tqdm(
+            total=total, unit=unit, disable=not progress, dynamic_ncols=True, desc=self.run_dir.name, mininterval=0.5
+        )
         bar.update(self.frames if c.frames is not None else self.agent_stream.episodes)
         self._writer = self._tensorboard()
         started = time.perf_counter() - self.wall_time
