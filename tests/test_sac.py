@@ -109,3 +109,35 @@ def test_non_finite_loss_raises_a_named_error():
     batch = _batch()._replace(reward=np.full(4, np.nan, np.float32))
     with pytest.raises(TrainingDivergedError, match="non-finite"):
         sac.update(batch)
+
+
+@pytest.mark.parametrize("twin_q,learn_alpha", [(False, False), (True, True)])
+def test_fused_update_is_the_same_maths_as_the_reference(twin_q, learn_alpha):
+    from prosthetic_grasp.agent.fused_sac import FusedSAC
+
+    settings = SACSettings(hidden=16, layers=2, reward_scale=5.0, twin_q=twin_q, learn_alpha=learn_alpha)
+    torch.manual_seed(0)
+    ref = SAC(3, 1, settings, seed=7)
+    torch.manual_seed(0)
+    fused = FusedSAC(3, 1, settings, seed=7)
+    for i in range(25):
+        batch = _batch(n=16, seed=i, terminated=np.arange(16) % 5 == 0)
+        out_ref, out_fused = ref.update(batch), fused.update(batch)
+        for key in out_ref:
+            assert out_fused[key] == pytest.approx(out_ref[key], rel=1e-4, abs=1e-5), (i, key)
+    for a, b in zip(ref.policy.parameters(), fused.policy.parameters()):
+        torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
+    obs = np.ones(3, np.float32)
+    np.testing.assert_allclose(ref.act(obs, deterministic=True), fused.act(obs, deterministic=True), atol=1e-5)
+
+
+def test_fused_state_dict_round_trip_continues_identically():
+    from prosthetic_grasp.agent.fused_sac import FusedSAC
+
+    a = FusedSAC(3, 1, SACSettings(hidden=16, layers=2), seed=1)
+    for i in range(3):
+        a.update(_batch(seed=i))
+    b = FusedSAC(3, 1, SACSettings(hidden=16, layers=2), seed=99)
+    b.load_state_dict(a.state_dict())
+    for i in range(3, 6):
+        assert a.update(_batch(seed=i)) == b.update(_batch(seed=i))

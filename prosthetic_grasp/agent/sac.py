@@ -6,6 +6,7 @@ Options, off in the paper preset: twin Q with clipped double-Q, a learned temper
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -130,11 +131,11 @@ class SAC:
             "value_target": self.value_target.state_dict(),
             "q": self.q.state_dict(),
             "policy": self.policy.state_dict(),
-            "v_opt": self.v_opt.state_dict(),
-            "q_opt": self.q_opt.state_dict(),
-            "pi_opt": self.pi_opt.state_dict(),
+            "v_opt": copy.deepcopy(self.v_opt.state_dict()),
+            "q_opt": copy.deepcopy(self.q_opt.state_dict()),
+            "pi_opt": copy.deepcopy(self.pi_opt.state_dict()),
             "log_alpha": self.log_alpha.detach().clone(),
-            "alpha_opt": self.alpha_opt.state_dict() if self.alpha_opt else None,
+            "alpha_opt": copy.deepcopy(self.alpha_opt.state_dict()) if self.alpha_opt else None,
             "updates": self.updates,
             "generator": self.generator.get_state(),
         }

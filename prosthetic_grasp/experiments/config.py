@@ -57,6 +57,8 @@ class TrainConfig:
     """learn the entropy temperature towards target_entropy (modern SAC; off in the paper)"""
     target_entropy: float = -1.0
     """target entropy per action dimension, when learn_alpha is on"""
+    fused_update: bool = False
+    """stack the networks so each layer of all of them is one batched matmul (same maths, faster)"""
     hidden: int = 256
     """units per hidden layer"""
     layers: int = 2
