@@ -258,6 +258,98 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+ENGINES = ("local",)
+
+
+def _experiment_parser(sub: argparse._SubParsersAction) -> None:
+    from prosthetic_grasp.experiments.sweeps import EXPERIMENTS
+
+    p = sub.add_parser("experiment", help="reproduce a figure of the paper over seeds (resumable sweep)")
+    p.add_argument("name", choices=list(EXPERIMENTS), help="fig4a: RL vs RL+IL; fig4b: beta; fig4c: observation sets")
+    p.add_argument("--seeds", type=_positive_int, default=5, help="seeds per setting (0, 1, ...)")
+    p.add_argument("--workers", type=_positive_int, default=None, help="parallel trials (default: the cores)")
+    p.add_argument("--engine", default="local", help="local: an embedded process pool")
+    p.add_argument("--out", default=None, help="experiment directory (default runs/<name>)")
+    p.add_argument("--episodes", type=_positive_int, default=None, help="budget per trial in agent episodes")
+    p.add_argument("--frames", type=_positive_int, default=None, help="budget per trial in agent frames")
+    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                   help="any other train config field for every trial, e.g. --set test_episodes=20")  # fmt: skip
+    p.set_defaults(func=_cmd_experiment)
+
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from prosthetic_grasp.experiments import sweeps
+    from prosthetic_grasp.experiments.config import ConfigError, field_types, make_config
+    from prosthetic_grasp.experiments.sweep_statistics import figure_png, summarize
+
+    if args.engine not in ENGINES:
+        raise UsageError(f"unknown engine {args.engine!r}; choose one of {', '.join(ENGINES)}")
+    cores = sweeps.default_workers()
+    workers = args.workers or cores
+    if workers > cores:
+        raise UsageError(f"--workers {workers} is more than the {cores} cores this machine gives; use at most {cores}")
+    base: dict = {}
+    types = field_types()
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep or key not in types:
+            raise UsageError(f"--set {item!r}: expected FIELD=VALUE with a train config field")
+        try:
+            base[key] = _parse_bool(value) if types[key] is bool else types[key](value)
+        except (ValueError, argparse.ArgumentTypeError) as exc:
+            raise UsageError(f"--set {item!r}: {exc}") from None
+    if args.frames is not None:
+        base["frames"] = args.frames
+    elif args.episodes is not None:
+        base["episodes"] = args.episodes
+    trials = sweeps.make_trials(args.name, args.seeds)
+    varied = sorted({k for t in trials for k, _ in t.overrides} & (set(base) | {"seed"}))
+    if varied:
+        raise UsageError(f"{args.name} sets {varied[0]} itself in each trial; drop --set {varied[0]}=...")
+    try:  # every trial's config is checked before any trial starts
+        for t in trials:
+            make_config(**{**base, **dict(t.overrides), "seed": t.seed})
+    except ConfigError as exc:
+        raise UsageError(str(exc)) from None
+    out = Path(args.out or f"runs/{args.name}")
+    try:
+        sweeps.check_or_write_spec(out, sweeps.sweep_spec(args.name, args.seeds, base))
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+    from tqdm import tqdm
+
+    finished = sum(sweeps.is_finished(out, t) for t in trials)
+    bar = tqdm(total=len(trials), initial=finished, unit="trial", desc=args.name)
+    results = sweeps.run_local(out, trials, base, workers, on_done=lambda r: bar.update(1))
+    bar.close()
+    failed = [r for r in results if r["status"] == "failed"]
+    settings = [label for label, _ in sweeps.EXPERIMENTS[args.name]]
+    rows = sweeps.collect_results(out, trials)
+    sweeps.write_results_csv(rows, out / "results.csv")
+    if rows:
+        summary = summarize(rows, settings)
+        from prosthetic_grasp.experiments.checkpoint import atomic_write_text
+
+        atomic_write_text(out / "summary.json", json.dumps(summary, indent=1))
+        figure_png(rows, settings, out / f"{args.name}.png", title=f"{args.name}: test return over seeds")
+        for setting, st in summary.items():
+            r = st["final_return"]
+            print(f"{setting:>10}: final return mean {r['mean']:.1f} [{r['mean_ci'][0]:.1f}, {r['mean_ci'][1]:.1f}], "
+                  f"IQM {r['iqm']:.1f}; episodes to 95 % success: {st['episodes_to_95']['reached']}/{st['seeds']} "
+                  f"seeds, median {st['episodes_to_95']['median']}")  # fmt: skip
+    print(f"results: {out}/results.csv, {out}/summary.json, {out}/{args.name}.png")
+    for r in failed:
+        print(f"trial {r['trial']} failed: {r['error']}", file=sys.stderr)
+    if failed:
+        print(f"prosthetic-grasp experiment: {len(failed)} trial(s) failed; run the same command again to retry them",
+              file=sys.stderr)  # fmt: skip
+        return 1
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = OneLineErrorParser(
@@ -268,6 +360,7 @@ def build_parser() -> argparse.ArgumentParser:
     _rollout_parser(sub)
     _train_parser(sub)
     _evaluate_parser(sub)
+    _experiment_parser(sub)
     return parser
 
 

@@ -1,0 +1,109 @@
+"""Statistics over seeds (rliable: mean and interquartile mean with stratified-bootstrap 95 % intervals)
+and the figures of a sweep in the paper's style."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SMOOTHING_WINDOW = 15  # moving-average window of the paper's Fig. 4 (in tests)
+FINAL_TESTS = 3  # a trial's final score: the mean of its last three tests
+
+
+def _by_setting(rows: list[dict[str, Any]]) -> dict[str, dict[int, list[dict[str, Any]]]]:
+    out: dict[str, dict[int, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
+    for r in rows:
+        out[r["setting"]][r["seed"]].append(r)
+    return out
+
+
+def interval_estimates(scores: dict[str, np.ndarray], reps: int = 2000, seed: int = 0) -> dict[str, dict]:
+    """Mean and IQM with 95 % stratified-bootstrap confidence intervals, per setting (scores: (n_seeds,))."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    np.random.seed(seed)  # rliable draws from NumPy's global generator
+    aggregate = lambda x: np.array([metrics.aggregate_mean(x), metrics.aggregate_iqm(x)])  # noqa: E731
+    points, cis = rly.get_interval_estimates({k: v.reshape(-1, 1) for k, v in scores.items()}, aggregate, reps=reps)
+    return {
+        k: {"mean": float(points[k][0]), "mean_ci": [float(c) for c in cis[k][:, 0]],
+            "iqm": float(points[k][1]), "iqm_ci": [float(c) for c in cis[k][:, 1]]}
+        for k in scores
+    }  # fmt: skip
+
+
+def summarize(rows: list[dict[str, Any]], settings: list[str]) -> dict[str, dict[str, Any]]:
+    """Per setting: final return and success (mean, IQM, 95 % CIs) and agent episodes to 95 % success."""
+    grouped = _by_setting(rows)
+    final_return, final_success, summary = {}, {}, {}
+    for setting in settings:
+        seeds = grouped.get(setting, {})
+        if not seeds:
+            continue
+        finals, successes, to_target = [], [], []
+        for seed_rows in seeds.values():
+            seed_rows = sorted(seed_rows, key=lambda r: r["frames"])
+            finals.append(np.mean([r["test_return"] for r in seed_rows[-FINAL_TESTS:]]))
+            successes.append(np.mean([r["test_success"] for r in seed_rows[-FINAL_TESTS:]]))
+            hit = next((r["agent_episodes"] for r in seed_rows if r["test_success"] >= 0.95), None)
+            to_target.append(hit)
+        final_return[setting], final_success[setting] = np.array(finals), np.array(successes)
+        reached = [e for e in to_target if e is not None]
+        summary[setting] = {
+            "seeds": len(finals),
+            "episodes_to_95": {"reached": len(reached), "median": float(np.median(reached)) if reached else None,
+                               "min": min(reached, default=None), "max": max(reached, default=None)},
+        }  # fmt: skip
+    for name, scores in (("final_return", final_return), ("final_success", final_success)):
+        for setting, est in interval_estimates(scores).items():
+            summary[setting][name] = est
+    return summary
+
+
+def moving_average(x: np.ndarray, window: int = SMOOTHING_WINDOW) -> np.ndarray:
+    """Trailing moving average; the first points average what exists so far."""
+    c = np.cumsum(np.insert(np.asarray(x, dtype=float), 0, 0.0))
+    idx = np.arange(1, len(x) + 1)
+    lo = np.maximum(idx - window, 0)
+    return (c[idx] - c[lo]) / (idx - lo)
+
+
+def figure_png(rows: list[dict[str, Any]], settings: list[str], path: Path, title: str) -> None:
+    """Test return against epochs, smoothed over 15 tests, mean over seeds with a 95 % bootstrap band."""
+    import matplotlib.pyplot as plt
+
+    from prosthetic_grasp.experiments.plots import MAX_RETURN, save_figure
+
+    grouped = _by_setting(rows)
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for setting in settings:
+        seeds = grouped.get(setting)
+        if not seeds:
+            continue
+        curves = {}
+        for seed, seed_rows in seeds.items():
+            seed_rows = sorted(seed_rows, key=lambda r: r["epoch"])
+            curves[seed] = dict(zip([r["epoch"] for r in seed_rows],
+                                    moving_average([r["test_return"] for r in seed_rows])))  # fmt: skip
+        epochs = sorted(set.intersection(*(set(c) for c in curves.values())))
+        if not epochs:
+            continue
+        values = np.array([[curves[s][e] for s in curves] for e in epochs])  # (epochs, seeds)
+        mean = values.mean(axis=1)
+        if values.shape[1] > 1:
+            est = [interval_estimates({"x": v}, reps=300)["x"]["mean_ci"] for v in values]
+            lo, hi = np.array(est).T
+        else:
+            lo = hi = mean
+        (line,) = ax.plot(epochs, mean, label=f"{setting} ({values.shape[1]} seeds)")
+        ax.fill_between(epochs, lo, hi, color=line.get_color(), alpha=0.2, lw=0)
+    ax.axhline(MAX_RETURN, color="grey", ls=":", lw=1)
+    ax.set_xlabel("epoch (1000 frames)")
+    ax.set_ylabel("test return (moving average of 15 tests)")
+    ax.set_ylim(-1, 46)
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=8, loc="best")
+    save_figure(fig, path)

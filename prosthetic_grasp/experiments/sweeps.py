@@ -1,0 +1,153 @@
+"""The paper's figure experiments as resumable sweeps of training trials over settings and seeds.
+
+A trial is one training run directory `OUT/trials/<setting>-seed<seed>`: a finished trial (its
+`policy.pt` exists) is skipped, an unfinished one resumes from its newest checkpoint, so an interrupted
+sweep started again with the same command loses at most one checkpoint interval per trial.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import multiprocessing
+import os
+import traceback
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from prosthetic_grasp.experiments.checkpoint import atomic_write_text
+
+BETAS = (0.0, 0.1, 0.3, 0.5, 0.7, 0.9, 1.0)
+EXPERIMENTS: dict[str, list[tuple[str, dict[str, Any]]]] = {
+    "fig4a": [("RL", {"beta": 0.0}), ("RL+IL", {"beta": 0.3})],
+    "fig4b": [(f"beta={b:g}", {"beta": b}) for b in BETAS],
+    "fig4c": [(o, {"obs_set": o}) for o in ("O0", "O1", "O2", "O3", "O4", "O5")],
+}
+"""Settings of each figure: a label and the config overrides that make it."""
+
+RESULT_FIELDS = ("setting", "seed", "epoch", "agent_episodes", "frames", "test_return", "test_success")
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One setting at one seed."""
+
+    setting: str
+    overrides: tuple[tuple[str, Any], ...]
+    seed: int
+
+    @property
+    def name(self) -> str:
+        slug = "".join(ch if ch.isalnum() or ch in ".-" else "_" for ch in self.setting)
+        return f"{slug}-seed{self.seed}"
+
+
+def make_trials(experiment: str, seeds: int) -> list[Trial]:
+    """All trials of a figure, setting by setting."""
+    if experiment not in EXPERIMENTS:
+        raise ValueError(f"unknown experiment {experiment!r}; choose one of {', '.join(EXPERIMENTS)}")
+    return [Trial(label, tuple(sorted(o.items())), s) for label, o in EXPERIMENTS[experiment] for s in range(seeds)]
+
+
+def trial_dir(out: Path, trial: Trial) -> Path:
+    return out / "trials" / trial.name
+
+
+def is_finished(out: Path, trial: Trial) -> bool:
+    return (trial_dir(out, trial) / "policy.pt").exists()
+
+
+def run_trial(out: Path, trial: Trial, base: dict[str, Any]) -> dict[str, Any]:
+    """Train (or resume) one trial to its budget; returns where it ended. Runs in a worker process."""
+    from prosthetic_grasp.experiments.config import make_config
+    from prosthetic_grasp.experiments.training import Trainer
+
+    run_dir = trial_dir(out, trial)
+    if is_finished(out, trial):
+        return {"trial": trial.name, "status": "skipped"}
+    config = make_config(**{**base, **dict(trial.overrides), "seed": trial.seed})
+    trainer = Trainer(config, run_dir)
+    resumed = trainer.resume()
+    row = trainer.run(progress=False)
+    return {"trial": trial.name, "status": "resumed" if resumed else "trained", "test_return": row["test_return"]}
+
+
+def _worker(out: Path, trial: Trial, base: dict[str, Any]) -> dict[str, Any]:
+    try:
+        return run_trial(out, trial, base)
+    except Exception as exc:  # noqa: BLE001 - reported to the parent with the trial's name
+        return {"trial": trial.name, "status": "failed", "error": f"{type(exc).__name__}: {exc}",
+                "traceback": traceback.format_exc()}  # fmt: skip
+
+
+def run_local(
+    out: Path,
+    trials: list[Trial],
+    base: dict[str, Any],
+    workers: int,
+    on_done: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Run trials in a local process pool (spawned workers, one torch thread each)."""
+    pending = [t for t in trials if not is_finished(out, t)]
+    results = [{"trial": t.name, "status": "skipped"} for t in trials if is_finished(out, t)]
+    if not pending:
+        return results
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=ctx) as pool:
+        futures = {pool.submit(_worker, out, t, base) for t in pending}
+        while futures:
+            done, futures = wait(futures, return_when=FIRST_COMPLETED)
+            for f in done:
+                result = f.result()
+                results.append(result)
+                if on_done:
+                    on_done(result)
+    return results
+
+
+def collect_results(out: Path, trials: list[Trial]) -> list[dict[str, Any]]:
+    """The tidy table: one row per trial per test."""
+    rows = []
+    for t in trials:
+        metrics = trial_dir(out, t) / "metrics.csv"
+        if not metrics.exists():
+            continue
+        for r in csv.DictReader(metrics.open()):
+            rows.append({
+                "setting": t.setting, "seed": t.seed, "epoch": float(r["epoch"]),
+                "agent_episodes": int(r["agent_episodes"]), "frames": int(r["frames"]),
+                "test_return": float(r["test_return"]), "test_success": float(r["test_success"]),
+            })  # fmt: skip
+    return rows
+
+
+def write_results_csv(rows: list[dict[str, Any]], path: Path) -> None:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=RESULT_FIELDS)
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write_text(path, buf.getvalue())
+
+
+def sweep_spec(experiment: str, seeds: int, base: dict[str, Any]) -> dict[str, Any]:
+    """What defines a sweep; a restart with other values is refused rather than mixed in."""
+    return {"experiment": experiment, "seeds": seeds, "base": base}
+
+
+def check_or_write_spec(out: Path, spec: dict[str, Any]) -> None:
+    path = out / "sweep.json"
+    if path.exists():
+        saved = json.loads(path.read_text())
+        if saved["experiment"] != spec["experiment"] or saved["base"] != spec["base"]:
+            raise ValueError(
+                f"{out} holds a different sweep ({saved['experiment']}, {saved['base']}); use another --out"
+            )
+    atomic_write_text(path, json.dumps(spec, indent=1))
+
+
+def default_workers() -> int:
+    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)

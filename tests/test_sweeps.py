@@ -1,0 +1,48 @@
+"""Figure sweeps on the local engine: table, figure, resume, failures."""
+
+import csv
+import json
+
+from prosthetic_grasp.cli import main
+from prosthetic_grasp.experiments.sweeps import make_trials, trial_dir
+
+TINY_SET = ["--set=learning_starts=100", "--set=epoch_frames=100", "--set=test_every_epochs=1",
+            "--set=test_episodes=1", "--set=hidden=32", "--set=buffer_size=5000", "--set=batch_size=32"]  # fmt: skip
+
+
+def test_tiny_sweep_writes_the_table_and_the_figure_and_resumes_without_rerunning(tmp_path, capsys):
+    out = tmp_path / "fig4a"
+    args = ["experiment", "fig4a", "--workers", "2", "--frames", "200", "--out", str(out), *TINY_SET]
+    assert main([*args, "--seeds", "1"]) == 0
+    first = {t.name: (trial_dir(out, t) / "policy.pt").stat().st_mtime_ns for t in make_trials("fig4a", 1)}
+    assert main([*args, "--seeds", "2"]) == 0  # the seed-0 trials are finished and only read
+    for trial in make_trials("fig4a", 1):
+        assert (trial_dir(out, trial) / "policy.pt").stat().st_mtime_ns == first[trial.name]
+    rows = list(csv.DictReader((out / "results.csv").open()))
+    assert set(rows[0]) == {"setting", "seed", "epoch", "agent_episodes", "frames", "test_return", "test_success"}
+    assert {(r["setting"], r["seed"]) for r in rows} == {("RL", "0"), ("RL", "1"), ("RL+IL", "0"), ("RL+IL", "1")}
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary) == {"RL", "RL+IL"}
+    assert {"mean", "mean_ci", "iqm", "iqm_ci"} <= set(summary["RL"]["final_return"])
+    assert (out / "fig4a.png").stat().st_size > 1000
+
+
+def test_failing_trial_gives_a_non_zero_exit_naming_it(tmp_path, capsys):
+    out = tmp_path / "fig4a"
+    (out / "trials").mkdir(parents=True)
+    (out / "trials" / "RL-seed0").write_text("not a directory")  # this trial cannot write its run
+    code = main(["experiment", "fig4a", "--seeds", "1", "--workers", "1", "--frames", "200", "--out", str(out),
+                 *TINY_SET])  # fmt: skip
+    assert code == 1
+    err = capsys.readouterr().err
+    assert "trial RL-seed0 failed" in err
+
+
+def test_bad_sweep_input_is_refused_before_any_trial(tmp_path, capsys):
+    out = tmp_path / "x"
+    assert main(["experiment", "fig4a", "--workers", "999", "--out", str(out)]) == 2
+    assert main(["experiment", "fig4a", "--engine", "spark", "--out", str(out)]) == 2
+    assert main(["experiment", "fig4a", "--set", "lr=-1", "--out", str(out)]) == 2
+    assert main(["experiment", "fig4a", "--set", "nonsense=1", "--out", str(out)]) == 2
+    assert main(["experiment", "fig4b", "--set", "beta=0.5", "--out", str(out)]) == 2  # fig4b varies beta
+    assert not out.exists()
