@@ -350,6 +350,72 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     return 0
 
 
+FIGURES = ("frames", "state-space")
+
+
+def _figure_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("figure", help="Fig. 2 (frames of a grasp) or Fig. 3 (state space) from a trained run")
+    p.add_argument("kind", choices=FIGURES, help="frames: four frames of a successful grasp; state-space: h vs d")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a run directory written by 'train'")
+    p.add_argument("--checkpoint", default="best", help="'best' (default), 'final', or a checkpoint file")
+    p.add_argument("--episodes", type=_positive_int, default=10, help="state-space: episodes of each policy")
+    p.add_argument("--seed", type=int, default=60_000_000, help="seed of the first episode")
+    p.add_argument("--out", default=None, help="PNG to write (default RUN_DIR/fig2_frames.png or fig3_state_space.png)")
+    p.set_defaults(func=_cmd_figure)
+
+
+def _load_run_policy(run_dir, checkpoint: str):
+    from pathlib import Path
+
+    from prosthetic_grasp.experiments.checkpoint import CorruptCheckpointError
+    from prosthetic_grasp.experiments.trained_policy import TrainedPolicy
+
+    path = {"best": run_dir / "best_policy.pt", "final": run_dir / "policy.pt"}.get(checkpoint, Path(checkpoint))
+    if not path.exists():
+        raise UsageError(f"{path} does not exist; train first, or pass --checkpoint final|best|FILE")
+    try:
+        return TrainedPolicy.from_file(path)
+    except CorruptCheckpointError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _cmd_figure(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+    from prosthetic_grasp.experiments.plots import state_space_png
+    from prosthetic_grasp.experiments.rollout import run_episode, run_episodes, write_frame_strip
+    from prosthetic_grasp.expert import ScriptedExpert
+
+    run_dir = Path(args.run_dir)
+    if args.out is not None and not args.out.lower().endswith(".png"):
+        raise UsageError(f"--out {args.out!r} must end in .png")
+    policy = _load_run_policy(run_dir, args.checkpoint)
+    cfg = policy.config
+    if args.kind == "frames":
+        out = Path(args.out or run_dir / "fig2_frames.png")
+        env = ProstheticGraspEnv(obs_set=cfg["obs_set"], action_mode=cfg["action_mode"], render_mode="rgb_array")
+        for i in range(20):  # the first successful episode; rendering only that one
+            if run_episode(env, policy, args.seed + i).success:
+                write_frame_strip(run_episode(env, policy, args.seed + i, render=True).frames, out)
+                break
+        else:
+            env.close()
+            raise UsageError("the policy succeeded in none of 20 episodes: no grasp to show")
+        env.close()
+    else:
+        out = Path(args.out or run_dir / "fig3_state_space.png")
+        env = ProstheticGraspEnv(obs_set=cfg["obs_set"], action_mode=cfg["action_mode"])
+        expert = ScriptedExpert(n_actions=env.action_space.shape[0])
+        groups = {
+            "expert": run_episodes(env, expert, args.episodes, args.seed, description="expert").episodes,
+            "learned": run_episodes(env, policy, args.episodes, args.seed, description="learned").episodes,
+        }
+        state_space_png(groups, out, title=f"{run_dir.name}: closure against distance")
+    print(f"figure: {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = OneLineErrorParser(
@@ -361,6 +427,7 @@ def build_parser() -> argparse.ArgumentParser:
     _train_parser(sub)
     _evaluate_parser(sub)
     _experiment_parser(sub)
+    _figure_parser(sub)
     return parser
 
 

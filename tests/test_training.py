@@ -193,3 +193,14 @@ def test_shortened_paper_run_learns_to_grasp_far_more_often_than_random(tmp_path
     random_policy = run_episodes(env, RandomPolicy(seed=0), 30, seed=777, progress=False)
     assert learned.success_rate >= random_policy.success_rate + 0.5
     assert Path(out / "learning_curve.png").stat().st_size > 1000
+
+
+def test_figure_commands_from_a_run(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", "--no-progress", "--out", str(out), *TINY_FLAGS]) == 0
+    assert main(["figure", "state-space", str(out), "--episodes", "2"]) == 0
+    assert (out / "fig3_state_space.png").stat().st_size > 1000
+    # A policy trained for 600 frames never grasps: the frames figure says so in one line.
+    assert main(["figure", "frames", str(out), "--checkpoint", "final"]) == 2
+    assert "succeeded in none" in capsys.readouterr().err
+    assert main(["figure", "frames", str(tmp_path / "missing")]) == 2

@@ -44,3 +44,26 @@ def learning_curve_png(rows: Sequence[dict[str, Any]], path: Path, title: str = 
     ax.legend(lines, [ln.get_label() for ln in lines], loc="upper left", fontsize=8)
     ax.set_title(title, fontsize=9)
     save_figure(fig, path)
+
+
+def state_space_png(groups: dict[str, list], path: Path, title: str = "") -> None:
+    """Closure h against normalized distance d for each episode (the paper's Fig. 3).
+
+    Args:
+        groups: label -> EpisodeRecords; successes are drawn solid, failures dashed.
+    """
+    fig, ax = plt.subplots(figsize=(5.6, 4.2))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for (label, episodes), color in zip(groups.items(), colors):
+        for outcome, style in ((True, "-"), (False, "--")):
+            chosen = [e for e in episodes if e.success == outcome]
+            for i, e in enumerate(chosen):
+                name = f"{label}, {'success' if outcome else 'failure'} ({len(chosen)})" if i == 0 else None
+                ax.plot(e.normalized_distance, e.closure, style, color=color, alpha=0.6, lw=1, label=name)
+    ax.invert_xaxis()
+    ax.set_xlabel("normalized hand-object distance d (time runs to the right)")
+    ax.set_ylabel("hand closure h (0 open, 1 closed)")
+    ax.set_ylim(0, 1)
+    ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=10)
+    save_figure(fig, path)
