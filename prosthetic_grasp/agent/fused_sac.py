@@ -12,13 +12,12 @@ from __future__ import annotations
 import copy
 import math
 
-import numpy as np
 import torch
 from torch import nn
 
 from prosthetic_grasp.agent.networks import LOG_STD_MAX, LOG_STD_MIN, TanhGaussianPolicy
 from prosthetic_grasp.agent.replay_buffer import Batch
-from prosthetic_grasp.agent.sac import SAC, SACSettings, TrainingDivergedError
+from prosthetic_grasp.agent.sac import SAC, ActingAgent, SACSettings, batch_tensors, check_finite
 
 
 def _pack(modules: list[nn.Sequential], n_in: int, n_out: int) -> list[tuple[torch.Tensor, torch.Tensor]]:
@@ -47,7 +46,7 @@ def _forward(x: torch.Tensor, layers: list[tuple[torch.Tensor, torch.Tensor]]) -
     return x
 
 
-class FusedSAC:
+class FusedSAC(ActingAgent):
     """Drop-in replacement of `SAC` (same settings, same initial weights for the same seed)."""
 
     def __init__(self, n_obs: int, n_act: int, settings: SACSettings, seed: int = 0) -> None:
@@ -69,10 +68,6 @@ class FusedSAC:
         self.updates = 0
         self._pad = torch.zeros(0)
 
-    @property
-    def alpha(self) -> float:
-        return float(self.log_alpha.exp())
-
     def _layers(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
         return list(zip(self.params[0::2], self.params[1::2]))
 
@@ -85,21 +80,10 @@ class FusedSAC:
                 lin.weight.copy_(w[1, : lin.in_features, : lin.out_features].T)
                 lin.bias.copy_(b[1, 0, : lin.out_features])
 
-    def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
-        """An action for one normalized observation."""
-        with torch.no_grad():
-            x = torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0)
-            a = self.policy.mean_action(x) if deterministic else self.policy.sample(x, self.generator)[0]
-        return a.squeeze(0).numpy()
-
     def losses(self, batch: Batch) -> dict[str, torch.Tensor]:
         """The losses of `SAC.losses`, computed with stacked networks."""
         s = self.settings
-        obs = torch.as_tensor(batch.obs)
-        action = torch.as_tensor(batch.action)
-        reward = torch.as_tensor(batch.reward) * s.reward_scale
-        next_obs = torch.as_tensor(batch.next_obs)
-        not_done = 1.0 - torch.as_tensor(batch.terminated)
+        obs, action, reward, next_obs, not_done = batch_tensors(batch, s.reward_scale)
         alpha = self.log_alpha.exp().detach()
         n, pad = obs.shape[0], torch.zeros(obs.shape[0], self.n_act)
         s_pad, s2_pad, s_a = torch.cat([obs, pad], 1), torch.cat([next_obs, pad], 1), torch.cat([obs, action], 1)
@@ -137,9 +121,7 @@ class FusedSAC:
         """One gradient step on all networks and the Polyak update of the target V (Algorithm 1)."""
         losses = self.losses(batch)
         total = losses["loss_v"] + losses["loss_q"] + losses["loss_pi"]
-        if not torch.isfinite(total):
-            values = ", ".join(f"{k}={float(v.detach()):.3g}" for k, v in losses.items())
-            raise TrainingDivergedError(f"loss became non-finite at update {self.updates}: {values}")
+        check_finite(total, losses, self.updates)
         self.opt.zero_grad(set_to_none=True)
         if self.alpha_opt is not None:
             self.alpha_opt.zero_grad(set_to_none=True)

@@ -37,7 +37,44 @@ class SACSettings:
     initial_alpha: float = 1.0
 
 
-class SAC:
+def batch_tensors(batch: Batch, reward_scale: float) -> tuple[torch.Tensor, ...]:
+    """obs, action, scaled reward, next obs and 1 - terminated of a minibatch, as tensors."""
+    return (
+        torch.as_tensor(batch.obs),
+        torch.as_tensor(batch.action),
+        torch.as_tensor(batch.reward) * reward_scale,
+        torch.as_tensor(batch.next_obs),
+        1.0 - torch.as_tensor(batch.terminated),
+    )
+
+
+def check_finite(total: torch.Tensor, losses: dict[str, torch.Tensor], updates: int) -> None:
+    """Raise TrainingDivergedError, naming every loss, when the total is NaN or infinite."""
+    if not torch.isfinite(total):
+        values = ", ".join(f"{k}={float(v.detach()):.3g}" for k, v in losses.items())
+        raise TrainingDivergedError(f"loss became non-finite at update {updates}: {values}")
+
+
+class ActingAgent:
+    """What the training loop needs to act: `policy`, `generator` and `log_alpha` set by subclasses."""
+
+    policy: TanhGaussianPolicy
+    generator: torch.Generator
+    log_alpha: torch.Tensor
+
+    @property
+    def alpha(self) -> float:
+        return float(self.log_alpha.exp())
+
+    def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
+        """An action for one normalized observation."""
+        with torch.no_grad():
+            x = torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0)
+            a = self.policy.mean_action(x) if deterministic else self.policy.sample(x, self.generator)[0]
+        return a.squeeze(0).numpy()
+
+
+class SAC(ActingAgent):
     """Networks, optimizers and the gradient step of Algorithm 1."""
 
     def __init__(self, n_obs: int, n_act: int, settings: SACSettings, seed: int = 0) -> None:
@@ -59,25 +96,10 @@ class SAC:
         self.target_entropy = float(-n_act if s.target_entropy is None else s.target_entropy)
         self.updates = 0
 
-    @property
-    def alpha(self) -> float:
-        return float(self.log_alpha.exp())
-
-    def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
-        """An action for one normalized observation."""
-        with torch.no_grad():
-            x = torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0)
-            a = self.policy.mean_action(x) if deterministic else self.policy.sample(x, self.generator)[0]
-        return a.squeeze(0).numpy()
-
     def losses(self, batch: Batch) -> dict[str, torch.Tensor]:
         """J_V (eq. 1), J_Q (eqs. 2-3), J_pi (eq. 4) and, if learned, the temperature loss, on one batch."""
         s = self.settings
-        obs = torch.as_tensor(batch.obs)
-        action = torch.as_tensor(batch.action)
-        reward = torch.as_tensor(batch.reward) * s.reward_scale
-        next_obs = torch.as_tensor(batch.next_obs)
-        not_done = 1.0 - torch.as_tensor(batch.terminated)
+        obs, action, reward, next_obs, not_done = batch_tensors(batch, s.reward_scale)
         alpha = self.log_alpha.exp().detach()
 
         new_action, log_prob = self.policy.sample(obs, self.generator)
@@ -107,9 +129,7 @@ class SAC:
         """One gradient step on psi, theta and phi, then the Polyak update of the target V (Algorithm 1)."""
         losses = self.losses(batch)
         total = sum(losses[k] for k in ("loss_v", "loss_q", "loss_pi"))
-        if not torch.isfinite(total):
-            values = ", ".join(f"{k}={float(v.detach()):.3g}" for k, v in losses.items())
-            raise TrainingDivergedError(f"loss became non-finite at update {self.updates}: {values}")
+        check_finite(total, losses, self.updates)
         opts = [self.v_opt, self.q_opt, self.pi_opt] + ([self.alpha_opt] if self.alpha_opt else [])
         for opt in opts:
             opt.zero_grad(set_to_none=True)
