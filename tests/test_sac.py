@@ -70,7 +70,7 @@ def test_termination_stops_bootstrapping_but_truncation_does_not():
         for p in sac.q.parameters():
             p.zero_()  # Q = 0, so loss_q = 0.5 mean(q_hat^2)
     batch = _batch(terminated=[1, 1, 0, 0])._replace(reward=np.zeros(4, np.float32))
-    loss_q = float(sac.losses(batch)["loss_q"])
+    loss_q = float(sac.losses(batch)["loss_q"].detach())
     assert loss_q == pytest.approx(0.5 * (0 + 0 + 9.9**2 + 9.9**2) / 4, rel=1e-5)
 
 
