@@ -153,12 +153,14 @@ class Trainer:
         self.tests += 1
         return float(np.mean(returns)) if returns else 0.0, float(np.mean(successes)) if successes else 0.0
 
+    def _progress(self) -> int:
+        """How much of the budget is spent, in its unit (frames or agent episodes)."""
+        return self.frames if self.config.frames is not None else self.agent_stream.episodes
+
     def done(self) -> bool:
         """Whether the budget is spent."""
         c = self.config
-        if c.frames is not None:
-            return self.frames >= c.frames
-        return self.agent_stream.episodes >= c.episodes
+        return self._progress() >= (c.frames if c.frames is not None else c.episodes)
 
     def run(self, progress: bool = True) -> dict[str, Any]:
         """Train until the budget is spent; returns the last metrics row."""
@@ -170,13 +172,12 @@ class Trainer:
         bar = tqdm(
             total=total, unit=unit, disable=not progress, dynamic_ncols=True, desc=self.run_dir.name, mininterval=0.5
         )
-        bar.update(self.frames if c.frames is not None else self.agent_stream.episodes)
+        bar.update(self._progress())
         self._writer = self._tensorboard()
         started = time.perf_counter() - self.wall_time
-        steps_per_epoch_check = c.epoch_frames
         try:
-            while not self.done():
-                before = self.frames if c.frames is not None else self.agent_stream.episodes
+            while not self.done():  # Algorithm 1, one iteration per pass
+                before = self._progress()
                 for _ in range(c.policy_steps):
                     self._collect(self.agent_stream, self.rollout_buffer, expert=False)
                     self.frames += 1
@@ -186,9 +187,8 @@ class Trainer:
                 if self.frames >= c.learning_starts:
                     for _ in range(c.gradient_steps):
                         self._gradient_step()
-                after = self.frames if c.frames is not None else self.agent_stream.episodes
-                bar.update(after - before)
-                if self.frames % steps_per_epoch_check < c.policy_steps:
+                bar.update(self._progress() - before)
+                if self.frames % c.epoch_frames < c.policy_steps:  # an epoch ended in this iteration
                     epoch = self.frames // c.epoch_frames
                     self.wall_time = time.perf_counter() - started
                     if epoch % c.test_every_epochs == 0:
