@@ -95,7 +95,7 @@ def main() -> None:
               f"episodes to target median {np.median(reached) if reached else float('nan'):.0f} "
               f"(range {min(reached, default=0)}-{max(reached, default=0)}); "
               f"minutes median {np.median(mins) if mins else float('nan'):.1f}")  # fmt: skip
-    (args.out / "summary.json").write_text(json.dumps(results, indent=1))
+    (args.out / f"summary-{'-'.join(args.settings)}.json").write_text(json.dumps(results, indent=1))
 
 
 if __name__ == "__main__":

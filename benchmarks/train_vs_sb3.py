@@ -1,0 +1,87 @@
+"""End-to-end training frames per second: our trainer against Stable-Baselines3 SAC on the same work.
+
+Both train on ProstheticGraspEnv (O0, synergy) with 2 x 256 networks, batch 128, one gradient step per agent
+frame after 1000 frames, lr 3e-4, gamma 0.99, tau 0.01, one CPU thread. SB3 has no beta mixing, so, as its
+users do, the expert's transitions go into its replay buffer: one expert step per agent step, added with
+`replay_buffer.add`. Reports agent frames per second of each, side by side in one run.
+
+    python benchmarks/train_vs_sb3.py [--frames 4000] [--fused]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+from prosthetic_grasp.experiments.config import make_config
+from prosthetic_grasp.experiments.training import Trainer
+from prosthetic_grasp.expert import ScriptedExpert
+
+sys.path.insert(0, str(Path(__file__).parent))
+from machine import describe_machine  # noqa: E402
+
+
+def ours(frames: int, fused: bool) -> float:
+    config = make_config(frames=frames, test_every_epochs=10**6, checkpoint_every_epochs=10**6, fused_update=fused)
+    with tempfile.TemporaryDirectory() as tmp:
+        trainer = Trainer(config, Path(tmp) / "run")
+        t0 = time.perf_counter()
+        trainer.run(progress=False)
+        return frames / (time.perf_counter() - t0)
+
+
+def sb3(frames: int) -> float:
+    from stable_baselines3 import SAC as SB3SAC
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    env, expert_env = ProstheticGraspEnv(), ProstheticGraspEnv()
+    expert = ScriptedExpert()
+    model = SB3SAC("MlpPolicy", env, learning_rate=3e-4, buffer_size=1_000_000, batch_size=128, tau=0.01,
+                   gamma=0.99, train_freq=1, gradient_steps=1, learning_starts=1000,
+                   policy_kwargs={"net_arch": [256, 256]}, device="cpu", seed=0)  # fmt: skip
+    obs, info = expert_env.reset(seed=1)
+    state = {"obs": obs, "info": info}
+
+    class ExpertSteps(BaseCallback):
+        """After each agent step, one expert step into the same replay buffer."""
+
+        def _on_step(self) -> bool:
+            action = expert(state["obs"], state["info"])
+            obs2, r, term, trunc, info = expert_env.step(action)
+            buf = self.model.replay_buffer
+            buf.add(state["obs"][None], obs2[None], action[None], np.array([r]), np.array([term]),
+                    [{"TimeLimit.truncated": trunc}])  # fmt: skip
+            if term or trunc:
+                obs2, info = expert_env.reset()
+            state["obs"], state["info"] = obs2, info
+            return True
+
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=frames, callback=ExpertSteps())
+    return frames / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--frames", type=int, default=4000)
+    p.add_argument("--fused", action="store_true", help="our trainer with --fused-update")
+    args = p.parse_args()
+    torch.set_num_threads(1)
+    fps_sb3 = sb3(args.frames)
+    fps_ours = ours(args.frames, args.fused)
+    print(f"machine: {describe_machine()}, torch threads 1")
+    print("command: python benchmarks/train_vs_sb3.py " + " ".join(sys.argv[1:]))
+    print(f"Stable-Baselines3 SAC + expert transitions: {fps_sb3:6.1f} agent frames/s")
+    print(f"prosthetic-grasp train{' --fused-update' if args.fused else ''}: {fps_ours:6.1f} agent frames/s")
+    print(f"ratio ours/SB3: {fps_ours / fps_sb3:.2f} (target >= 3)")
+
+
+if __name__ == "__main__":
+    main()
