@@ -1,4 +1,4 @@
-"""Running observation and reward normalization, as in the authors' implementation (SPEC 6)."""
+"""Running observation normalization, as in the authors' implementation (SPEC 6)."""
 
 from __future__ import annotations
 
@@ -61,35 +61,3 @@ class ObservationNormalizer:
     def load_state_dict(self, state: dict) -> None:
         self.rms.load_state_dict(state["rms"])
         self.clip, self.enabled = state["clip"], state["enabled"]
-
-
-class RewardNormalizer:
-    """Divides rewards by the running standard deviation of the discounted return (as VecNormalize does)."""
-
-    def __init__(self, gamma: float, enabled: bool = True) -> None:
-        self.rms = RunningMeanStd(())
-        self.gamma = gamma
-        self.enabled = enabled
-        self._returns: dict[str, float] = {}
-
-    def observe(self, stream: str, reward: float, done: bool) -> None:
-        """Track the discounted return of one stream of episodes (agent, expert)."""
-        if not self.enabled:
-            return
-        ret = self._returns.get(stream, 0.0) * self.gamma + reward
-        self.rms.update(np.array([ret]))
-        self._returns[stream] = 0.0 if done else ret
-
-    def factor(self) -> float:
-        """The multiplier applied to rewards when learning."""
-        if not self.enabled:
-            return 1.0
-        return float(1.0 / np.sqrt(self.rms.var + 1e-8))
-
-    def state_dict(self) -> dict:
-        return {"rms": self.rms.state_dict(), "returns": dict(self._returns), "enabled": self.enabled}
-
-    def load_state_dict(self, state: dict) -> None:
-        self.rms.load_state_dict(state["rms"])
-        self._returns = dict(state["returns"])
-        self.enabled = state["enabled"]
