@@ -10,7 +10,21 @@ import numpy as np
 import torch
 
 from prosthetic_grasp.agent.networks import TanhGaussianPolicy
+from prosthetic_grasp.agent.normalization import ObservationNormalizer
 from prosthetic_grasp.experiments.checkpoint import CorruptCheckpointError, load_checkpoint
+
+
+def policy_payload(policy_state: dict, normalizer: ObservationNormalizer, config: dict, **extra: Any) -> dict:
+    """What a policy file holds: the policy's weights, its observation normalization and the run config."""
+    mean, inv_std = normalizer.scale()
+    return {
+        "policy": policy_state,
+        "obs_mean": mean,
+        "obs_inv_std": inv_std,
+        "obs_clip": normalizer.clip if normalizer.enabled else float("inf"),
+        "config": config,
+        **extra,
+    }
 
 
 class TrainedPolicy:
@@ -36,19 +50,9 @@ class TrainedPolicy:
         path = Path(path)
         if path.parent.name == "checkpoints":
             state = load_checkpoint(path)
-            from prosthetic_grasp.agent.normalization import ObservationNormalizer
-
             norm = ObservationNormalizer(1)
             norm.load_state_dict(state["normalizer"])
-            mean, inv_std = norm.scale()
-            payload = {
-                "policy": state["agent"]["policy"],
-                "obs_mean": mean,
-                "obs_inv_std": inv_std,
-                "obs_clip": norm.clip if norm.enabled else float("inf"),
-                "config": state["config"],
-            }
-            return cls(payload)
+            return cls(policy_payload(state["agent"]["policy"], norm, state["config"]))
         try:
             payload = torch.load(path, weights_only=False)
         except Exception as exc:  # noqa: BLE001

@@ -33,6 +33,8 @@ from prosthetic_grasp.experiments.checkpoint import (
     save_checkpoint,
 )
 from prosthetic_grasp.experiments.config import TrainConfig
+from prosthetic_grasp.experiments.rollout import run_episode
+from prosthetic_grasp.experiments.trained_policy import policy_payload
 from prosthetic_grasp.expert.scripted_expert import ScriptedExpert
 
 EXPERT_SEED_OFFSET = 1_000_003  # the expert's environment draws its own reaches
@@ -139,17 +141,14 @@ class Trainer:
     def test(self) -> tuple[float, float]:
         """Mean return and success rate of the mean action over `test_episodes` fresh episodes."""
         c = self.config
-        returns, successes = [], []
-        for i in range(c.test_episodes):
-            obs, info = self.test_env.reset(seed=c.seed + TEST_SEED_OFFSET + 1000 * self.tests + i)
-            total, done = 0.0, False
-            while not done:
-                action = self.agent.act(self.normalizer(obs), deterministic=True)
-                obs, reward, terminated, truncated, info = self.test_env.step(action)
-                total += reward
-                done = terminated or truncated
-            returns.append(total)
-            successes.append(info["is_success"])
+
+        def mean_action(obs: np.ndarray, info: dict) -> np.ndarray:
+            return self.agent.act(self.normalizer(obs), deterministic=True)
+
+        seed = c.seed + TEST_SEED_OFFSET + 1000 * self.tests
+        episodes = [run_episode(self.test_env, mean_action, seed + i) for i in range(c.test_episodes)]
+        returns = [e.episode_return for e in episodes]
+        successes = [e.success for e in episodes]
         self.tests += 1
         return float(np.mean(returns)) if returns else 0.0, float(np.mean(successes)) if successes else 0.0
 
@@ -315,17 +314,10 @@ class Trainer:
 
     def save_policy(self, path: Path) -> None:
         """The policy with its observation normalization, for evaluation and export."""
-        mean, inv_std = self.normalizer.scale()
-        payload = {
-            "policy": self.agent.policy.state_dict(),
-            "obs_mean": mean,
-            "obs_inv_std": inv_std,
-            "obs_clip": self.normalizer.clip if self.config.normalize_obs else float("inf"),
-            "config": self.config.as_dict(),
-            "frames": self.frames,
-            "agent_episodes": self.agent_stream.episodes,
-            "versions": package_versions(),
-        }
+        payload = policy_payload(
+            self.agent.policy.state_dict(), self.normalizer, self.config.as_dict(), frames=self.frames,
+            agent_episodes=self.agent_stream.episodes, versions=package_versions(),
+        )  # fmt: skip
         buf = io.BytesIO()
         torch.save(payload, buf)
         atomic_write_bytes(path, buf.getvalue())
