@@ -38,6 +38,45 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _add_transport_flags(p: argparse.ArgumentParser, note: str) -> None:
+    """The options that choose how the human carries the hand; each left out keeps `note`'s default."""
+    p.add_argument("--transport", default=None, help=f"min_jerk (the paper's model) or human (recordings); {note}")
+    p.add_argument("--reaches", default=None, metavar="DIR", help="directory of recorded reaches (default: shipped)")
+    p.add_argument("--subjects", default=None, help="comma-separated subjects to draw, e.g. 01,02 (default: all)")
+    p.add_argument("--start-styles", default=None, help="comma-separated start styles, e.g. fl,nr (default: all)")
+    p.add_argument("--reach-ids", default=None, help="comma-separated recording names, e.g. 01_fl_01")
+    p.add_argument("--time-stretch", type=float, default=None, help="factor on recorded time (default 2.5)")
+    p.add_argument("--plane-offset", type=float, default=None, help="grasp point offset U(-v, v) in x, y (m)")
+
+
+def _env_options(args: argparse.Namespace, base: dict) -> dict:
+    """Environment options: `base` (a run's config, or defaults) with the transport flags given on top."""
+    from prosthetic_grasp.experiments.config import env_options
+
+    options = env_options(base)
+    given = {}
+    for name in ("transport", "reaches", "subjects", "start_styles", "reach_ids", "time_stretch", "plane_offset"):
+        value = getattr(args, name, None)
+        if value is not None:
+            given[name] = options[name] = (value or None) if isinstance(value, str) else value
+    if options["transport"] != "human":
+        for name in ("reaches", "subjects", "start_styles", "reach_ids"):
+            if given.get(name):
+                raise UsageError(f"--{name.replace('_', '-')} needs --transport human")
+            options[name] = None  # a human-reach run evaluated on the model: its selection does not apply
+    return options
+
+
+def _make_env(options: dict, **kwargs):
+    """The environment, with a bad option reported as a usage error."""
+    from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+
+    try:
+        return ProstheticGraspEnv(**options, **kwargs)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
 def _rollout_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("rollout", help="watch a scripted policy: success rate, returns, video, frames")
     p.add_argument("--policy", choices=ROLLOUT_POLICIES, default="expert", help="which policy acts")
@@ -49,11 +88,11 @@ def _rollout_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--video-episodes", type=_positive_int, default=3, help="episodes in the video")
     p.add_argument("--frames", default=None, help="write four frames of a successful grasp to this .png")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    _add_transport_flags(p, "default min_jerk")
     p.set_defaults(func=_cmd_rollout)
 
 
 def _cmd_rollout(args: argparse.Namespace) -> int:
-    from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
     from prosthetic_grasp.experiments.rollout import run_episode, run_episodes, write_frame_strip, write_video
     from prosthetic_grasp.expert import AlwaysClosePolicy, RandomPolicy, ScriptedExpert
 
@@ -61,12 +100,8 @@ def _cmd_rollout(args: argparse.Namespace) -> int:
         if value is not None and not value.lower().endswith(suffixes):
             raise UsageError(f"{flag} {value!r} must end in {' or '.join(suffixes)}")
     render = args.video is not None or args.frames is not None
-    try:
-        env = ProstheticGraspEnv(
-            obs_set=args.obs_set, action_mode=args.action_mode, render_mode="rgb_array" if render else None
-        )
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
+    options = _env_options(args, {"obs_set": args.obs_set, "action_mode": args.action_mode})
+    env = _make_env(options, render_mode="rgb_array" if render else None)
     n_act = env.action_space.shape[0]
     policy = {
         "expert": lambda: ScriptedExpert(n_actions=n_act),
@@ -215,13 +250,13 @@ def _evaluate_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--video", default=None, help="write the first --video-episodes episodes to this .mp4/.gif")
     p.add_argument("--video-episodes", type=_positive_int, default=3, help="episodes in the video")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    _add_transport_flags(p, "default: the run's own")
     p.set_defaults(func=_cmd_evaluate)
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
     from prosthetic_grasp.experiments.checkpoint import CorruptCheckpointError
     from prosthetic_grasp.experiments.rollout import run_episodes, write_video
     from prosthetic_grasp.experiments.trained_policy import TrainedPolicy
@@ -241,15 +276,18 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         policy = TrainedPolicy.from_file(policy_file)
     except CorruptCheckpointError as exc:
         raise UsageError(str(exc)) from None
-    cfg = policy.config
-    env = ProstheticGraspEnv(obs_set=cfg["obs_set"], action_mode=cfg["action_mode"],
-                             render_mode="rgb_array" if args.video else None)  # fmt: skip
+    options = _env_options(args, policy.config)
+    env = _make_env(options, render_mode="rgb_array" if args.video else None)
     n_render = min(args.video_episodes, args.episodes) if args.video else 0
     summary = run_episodes(env, policy, args.episodes, args.seed, render_episodes=n_render, description="evaluate")
     if args.video:
         write_video([f for e in summary.episodes[:n_render] for f in e.frames], args.video)
     env.close()
     result = {k: summary.as_dict()[k] for k in ("success_rate", "mean_return", "episodes")}
+    result["transport"] = options["transport"]
+    if options["transport"] == "human":
+        result["reaches"] = [r.name for r in env.reaches] if len(env.reaches) <= 16 else len(env.reaches)
+        result["subjects"] = sorted({r.subject for r in env.reaches})
     if args.json:
         print(json.dumps(result))
     else:
@@ -382,7 +420,6 @@ def _load_run_policy(run_dir, checkpoint: str):
 def _cmd_figure(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
     from prosthetic_grasp.experiments.plots import state_space_png
     from prosthetic_grasp.experiments.rollout import run_episode, run_episodes, write_frame_strip
     from prosthetic_grasp.expert import ScriptedExpert
@@ -394,7 +431,7 @@ def _cmd_figure(args: argparse.Namespace) -> int:
     cfg = policy.config
     if args.kind == "frames":
         out = Path(args.out or run_dir / "fig2_frames.png")
-        env = ProstheticGraspEnv(obs_set=cfg["obs_set"], action_mode=cfg["action_mode"], render_mode="rgb_array")
+        env = _make_env(_env_options(args, cfg), render_mode="rgb_array")
         for i in range(20):  # the first successful episode; rendering only that one
             if run_episode(env, policy, args.seed + i).success:
                 write_frame_strip(run_episode(env, policy, args.seed + i, render=True).frames, out)
@@ -405,7 +442,7 @@ def _cmd_figure(args: argparse.Namespace) -> int:
         env.close()
     else:
         out = Path(args.out or run_dir / "fig3_state_space.png")
-        env = ProstheticGraspEnv(obs_set=cfg["obs_set"], action_mode=cfg["action_mode"])
+        env = _make_env(_env_options(args, cfg))
         expert = ScriptedExpert(n_actions=env.action_space.shape[0])
         groups = {
             "expert": run_episodes(env, expert, args.episodes, args.seed, description="expert").episodes,

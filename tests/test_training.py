@@ -156,7 +156,7 @@ def test_existing_run_is_not_overwritten_without_resume(tmp_path, capsys):
     # evaluate reads it.
     assert main(["evaluate", str(out), "--episodes", "2", "--json"]) == 0
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert set(result) == {"success_rate", "mean_return", "episodes"} and result["episodes"] == 2
+    assert set(result) == {"success_rate", "mean_return", "episodes", "transport"} and result["episodes"] == 2
     assert main(["evaluate", str(tmp_path / "nothing")]) == 2
 
 

@@ -11,10 +11,13 @@ import numpy as np
 from gymnasium import spaces
 
 from prosthetic_grasp.env import hand_constants as hc
+from prosthetic_grasp.env.human_reaches import HumanReach, load_reaches, select_reaches
 from prosthetic_grasp.env.observations import ELEMENT_BOUNDS, ELEMENT_SIZES, validate_obs_set
+from prosthetic_grasp.env.reach_replay import DEFAULT_TIME_STRETCH, HumanReachTransport
 from prosthetic_grasp.env.transport import DELTA_FRACTION, MinimumJerkTransport
 
 ACTION_MODES: tuple[str, ...] = ("synergy", "fingers")
+TRANSPORTS: tuple[str, ...] = ("min_jerk", "human")
 RENDER_MODES: tuple[str, ...] = ("rgb_array",)
 
 
@@ -71,16 +74,25 @@ class ProstheticGraspEnv(gym.Env):
     facing the object; the grasp point's height is ~ U(`grasp_height`) = U(0.08, 0.12) m. The fingers
     start half closed. All randomness comes from `reset(seed=...)`.
 
+    With `transport="human"` a reset instead draws one of the recorded human reaches (`reaches`: None for
+    the 512 shipped with the package, or a directory of recordings; `subjects`, `start_styles` and
+    `reach_ids` restrict the draw), stretches it `time_stretch` times in time, and replays it, orientation
+    included, so that the palm centre passes through the grasp point at the recording's `reached` phase
+    with its final approach along the palm normal (heading from `start_angle` as above); the grasp point
+    is shifted by U(-`plane_offset`, `plane_offset`) in x and y. See `env/reach_replay.py`.
+
     ## Episode End
     Terminated when the object's centre of mass drops `drop_tolerance` (0.5 cm) below rest (it was
-    knocked over). Truncated after 251 control steps (50 Hz), when the lift has ended.
+    knocked over). Truncated after 251 control steps (50 Hz), when the lift has ended; with human reaches,
+    when the stretched recording and a 0.4 s hold have ended (`episode_steps`, at most `max_episode_steps`).
     `info["is_success"]` is true when the episode earned reward and the object is still lifted.
 
     ## Arguments
     obs_set, action_mode, render_mode ("rgb_array"), lift_threshold (m), drop_tolerance (m),
     transport_duration T (s; approach T/2, lift T/3), lift_distance (m), start_radius (m),
     start_angle (rad), start_height (m), grasp_height (m), width and height of rendered frames (px),
-    camera (a camera name in the scene).
+    camera (a camera name in the scene); transport ("min_jerk" or "human"), reaches, subjects,
+    start_styles, reach_ids (lists or comma-separated strings), time_stretch, plane_offset (m).
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": round(1.0 / hc.CONTROL_TIMESTEP)}
@@ -101,6 +113,13 @@ class ProstheticGraspEnv(gym.Env):
         width: int = 480,
         height: int = 360,
         camera: str = "overview",
+        transport: str = "min_jerk",
+        reaches: str | None = None,
+        subjects: str | list[str] | None = None,
+        start_styles: str | list[str] | None = None,
+        reach_ids: str | list[str] | None = None,
+        time_stretch: float = DEFAULT_TIME_STRETCH,
+        plane_offset: float = 0.01,
     ) -> None:
         self.obs_elements = validate_obs_set(obs_set)
         if action_mode not in ACTION_MODES:
@@ -122,6 +141,20 @@ class ProstheticGraspEnv(gym.Env):
         if self.width <= 0 or self.height <= 0:
             raise ValueError(f"width and height must be > 0, got {width}x{height}")
         self.camera = camera
+        if transport not in TRANSPORTS:
+            raise ValueError(f"unknown transport {transport!r}; choose one of {', '.join(TRANSPORTS)}")
+        self.transport_kind = transport
+        self.time_stretch = _check_positive("time_stretch", time_stretch)
+        self.plane_offset = float(plane_offset)
+        if not 0.0 <= self.plane_offset <= 0.1:
+            raise ValueError(f"plane_offset={plane_offset!r} must be in [0, 0.1] m")
+        self.reaches: tuple[HumanReach, ...] = ()
+        self._reach_selection = (reaches, subjects, start_styles, reach_ids)
+        if transport == "human":
+            self.reaches = select_reaches(load_reaches(reaches), subjects, start_styles, reach_ids)
+        elif any(v for v in (reaches, subjects, start_styles, reach_ids)):
+            raise ValueError("reaches, subjects, start_styles and reach_ids need transport='human'")
+        self.current_reach: HumanReach | None = None
 
         self.model = mujoco.MjModel.from_xml_path(str(hc.SCENE_XML))
         self.data = mujoco.MjData(self.model)
@@ -137,6 +170,10 @@ class ProstheticGraspEnv(gym.Env):
             round(self.transport_duration / 3 / dt) * dt,
         )
         self.max_episode_steps = round(sum(self._piece_durations) / dt) + 1
+        if self.reaches:
+            longest = max(self.reaches, key=lambda r: r.duration)
+            self.max_episode_steps = self._replay(longest, np.zeros(3), 0.0).n_steps
+        self.episode_steps = self.max_episode_steps
 
         n_act = 1 if action_mode == "synergy" else len(hc.FINGERS)
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), dtype=np.float32)
@@ -149,7 +186,7 @@ class ProstheticGraspEnv(gym.Env):
         high = np.concatenate([np.full(ELEMENT_SIZES[e], ELEMENT_BOUNDS[e][1]) for e in self.obs_elements])
         self.observation_space = spaces.Box(low, high, dtype=np.float64)
 
-        self.transport: MinimumJerkTransport | None = None
+        self.transport: MinimumJerkTransport | HumanReachTransport | None = None
         self._steps = 0
         self._episode_return = 0.0
         self._initial_distance_xy = 1.0
@@ -197,6 +234,8 @@ class ProstheticGraspEnv(gym.Env):
         d = self.data
         d.ctrl[self._act_slice] = command * self._closing_speed
         d.mocap_pos[self._mocap_id] = self.transport.step()
+        if self.reaches:
+            d.mocap_quat[self._mocap_id] = self.transport.quat
         warnings_before = self._divergence_warnings()
         mujoco.mj_step(self.model, d, nstep=self._n_substeps)
         if self._divergence_warnings() != warnings_before:
@@ -212,7 +251,7 @@ class ProstheticGraspEnv(gym.Env):
         reward = self._reward(lift)
         self._episode_return += reward
         terminated = bool(lift < -self.drop_tolerance)
-        truncated = bool(self._steps >= self.max_episode_steps and not terminated)
+        truncated = bool(self._steps >= self.episode_steps and not terminated)
         obs, info = self._observe(lift)
         return obs, reward, terminated, truncated, info
 
@@ -222,10 +261,18 @@ class ProstheticGraspEnv(gym.Env):
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         start, grasp, quat = self._sample_reach()
-        lift_goal = grasp + np.array([0.0, 0.0, self.lift_distance])
-        self.transport = MinimumJerkTransport(
-            [start, grasp, lift_goal], self._piece_durations, hc.CONTROL_TIMESTEP, DELTA_FRACTION
-        )
+        if self.reaches:
+            self.current_reach = self.reaches[int(self.np_random.integers(len(self.reaches)))]
+            offset = self.np_random.uniform(-self.plane_offset, self.plane_offset, size=2)
+            heading = math.atan2(quat[3], quat[0]) * 2.0
+            self.transport = self._replay(self.current_reach, grasp + np.array([*offset, 0.0]), heading)
+            start, quat = self.transport.position, self.transport.quat
+            self.episode_steps = self.transport.n_steps
+        else:
+            lift_goal = grasp + np.array([0.0, 0.0, self.lift_distance])
+            self.transport = MinimumJerkTransport(
+                [start, grasp, lift_goal], self._piece_durations, hc.CONTROL_TIMESTEP, DELTA_FRACTION
+            )
         d.qpos[self._hand_qadr : self._hand_qadr + 3] = start
         d.qpos[self._hand_qadr + 3 : self._hand_qadr + 7] = quat
         d.mocap_pos[self._mocap_id] = start
@@ -261,6 +308,9 @@ class ProstheticGraspEnv(gym.Env):
         start[2] = self.start_height
         quat = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
         return start, grasp, quat
+
+    def _replay(self, reach: HumanReach, grasp_point: np.ndarray, heading: float) -> HumanReachTransport:
+        return HumanReachTransport(reach, grasp_point, heading, hc.CONTROL_TIMESTEP, self.time_stretch)
 
     def _set_hand_closure(self, closure: float) -> None:
         q = self.data.qpos
@@ -364,10 +414,14 @@ class ProstheticGraspEnv(gym.Env):
         state = self.__dict__.copy()
         state["_renderer"] = None  # an OpenGL context cannot be pickled; a copy makes its own.
         del state["_divergence_stats"]  # views into self.data, re-made after unpickling
+        state["reaches"] = ()  # the recordings are re-read (a cached load), not copied into every checkpoint
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
+        if self.transport_kind == "human":
+            source, subjects, start_styles, reach_ids = self._reach_selection
+            self.reaches = select_reaches(load_reaches(source), subjects, start_styles, reach_ids)
         self._watch_divergence()
 
     def _watch_divergence(self) -> None:

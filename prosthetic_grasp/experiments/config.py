@@ -11,7 +11,8 @@ from dataclasses import dataclass, fields
 from functools import cache
 from typing import Any
 
-from prosthetic_grasp.env.grasp_env import ACTION_MODES
+from prosthetic_grasp.env.grasp_env import ACTION_MODES, TRANSPORTS
+from prosthetic_grasp.env.human_reaches import ReachDataError, load_reaches, select_reaches
 from prosthetic_grasp.env.observations import OBS_SETS
 
 
@@ -31,6 +32,20 @@ class TrainConfig:
     """observation set O0..O5 (paper Table III)"""
     action_mode: str = "synergy"
     """synergy (one command, the paper) or fingers (five)"""
+    transport: str = "min_jerk"
+    """how the human carries the hand: min_jerk (the paper's model) or human (recorded reaches)"""
+    reaches: str = ""
+    """human transport: a directory of recordings (empty: the 512 shipped with the package)"""
+    subjects: str = ""
+    """human transport: comma-separated subjects a reset may draw, e.g. 01,02 (empty: all)"""
+    start_styles: str = ""
+    """human transport: comma-separated start styles, e.g. fl,nr (empty: all)"""
+    reach_ids: str = ""
+    """human transport: comma-separated recording names, e.g. 01_fl_01 (empty: all)"""
+    time_stretch: float = 2.5
+    """human transport: recorded time is stretched by this factor so the fingers can keep up"""
+    plane_offset: float = 0.01
+    """human transport: grasp point offset U(-v, v) in x and y (m)"""
     beta: float = 0.3
     """demo-use ratio: floor(beta M) of each minibatch comes from the expert buffer"""
     episodes: int | None = 500
@@ -92,6 +107,21 @@ class TrainConfig:
         return dataclasses.asdict(self)
 
 
+ENV_FIELDS: tuple[str, ...] = (
+    "obs_set", "action_mode", "transport", "reaches", "subjects", "start_styles", "reach_ids", "time_stretch",
+    "plane_offset",
+)  # fmt: skip
+"""The config fields that choose the environment (evaluate may override the transport ones)."""
+
+
+def env_options(config: dict[str, Any]) -> dict[str, Any]:
+    """Environment keyword arguments from a config dict (fields a saved config lacks keep their defaults)."""
+    defaults = TrainConfig().as_dict()
+    options = {name: config.get(name, defaults[name]) for name in ENV_FIELDS}
+    options["reaches"] = options["reaches"] or None
+    return options
+
+
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
 }
@@ -149,6 +179,19 @@ def validate(c: TrainConfig) -> None:
         raise bad("obs_set", f"choose one of {', '.join(OBS_SETS)}")
     if c.action_mode not in ACTION_MODES:
         raise bad("action_mode", f"choose one of {', '.join(ACTION_MODES)}")
+    if c.transport not in TRANSPORTS:
+        raise bad("transport", f"choose one of {', '.join(TRANSPORTS)}")
+    if not (isinstance(c.time_stretch, int | float) and math.isfinite(c.time_stretch) and c.time_stretch > 0):
+        raise bad("time_stretch", "must be a finite number > 0")
+    if not (isinstance(c.plane_offset, int | float) and 0 <= c.plane_offset <= 0.1):
+        raise bad("plane_offset", "must be in [0, 0.1] m")
+    if c.transport == "human":
+        try:
+            select_reaches(load_reaches(c.reaches or None), c.subjects, c.start_styles, c.reach_ids)
+        except ReachDataError as exc:
+            raise ConfigError(str(exc)) from None
+    elif any((c.reaches, c.subjects, c.start_styles, c.reach_ids)):
+        raise ConfigError("reaches, subjects, start_styles and reach_ids need transport=human")
     if not (isinstance(c.beta, int | float) and 0.0 <= c.beta <= 1.0):
         raise bad("beta", "must be in [0, 1]")
     if c.frames is None and c.episodes is None:

@@ -32,7 +32,7 @@ from prosthetic_grasp.experiments.checkpoint import (
     package_versions,
     save_checkpoint,
 )
-from prosthetic_grasp.experiments.config import TrainConfig
+from prosthetic_grasp.experiments.config import TrainConfig, env_options
 from prosthetic_grasp.experiments.rollout import run_episode
 from prosthetic_grasp.experiments.trained_policy import policy_payload
 from prosthetic_grasp.expert.scripted_expert import ScriptedExpert
@@ -48,7 +48,7 @@ METRIC_FIELDS = (
 
 def make_env(config: TrainConfig, **kwargs: Any) -> ProstheticGraspEnv:
     """The environment a run trains and tests on."""
-    return ProstheticGraspEnv(obs_set=config.obs_set, action_mode=config.action_mode, **kwargs)
+    return ProstheticGraspEnv(**env_options(config.as_dict()), **kwargs)
 
 
 def sac_settings(config: TrainConfig) -> SACSettings:
