@@ -1,4 +1,4 @@
-"""The `prosthetic-grasp` command line: rollout, train, evaluate."""
+"""The `prosthetic-grasp` command line: rollout, train, evaluate, experiment, figure, export."""
 
 from __future__ import annotations
 
@@ -453,6 +453,32 @@ def _cmd_figure(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("export", help="write a trained policy as one standalone ONNX or TorchScript file")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a run directory written by 'train'")
+    p.add_argument("--format", required=True, help="onnx (for prosthetic_grasp.runtime.GraspController) or torchscript")
+    p.add_argument("--out", required=True, metavar="FILE", help="file to write (.onnx or .pt)")
+    p.add_argument("--checkpoint", default="best", help="'best' (default), 'final', or a checkpoint file")
+    p.set_defaults(func=_cmd_export)
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from prosthetic_grasp.experiments.export import FORMATS, export_policy, missing_requirement
+
+    problem = missing_requirement(args.format)
+    if problem:
+        raise UsageError(problem)
+    if not args.out.endswith(FORMATS[args.format]):
+        raise UsageError(f"--out {args.out!r} must end in {FORMATS[args.format]} for --format {args.format}")
+    run_dir = Path(args.run_dir)
+    policy = _load_run_policy(run_dir, args.checkpoint)
+    out = export_policy(policy, args.format, args.out, source=f"{run_dir} ({args.checkpoint})")
+    print(f"exported {args.format}: {out} ({policy.n_obs} measurements -> {policy.n_act} command)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = OneLineErrorParser(
@@ -465,6 +491,7 @@ def build_parser() -> argparse.ArgumentParser:
     _evaluate_parser(sub)
     _experiment_parser(sub)
     _figure_parser(sub)
+    _export_parser(sub)
     return parser
 
 

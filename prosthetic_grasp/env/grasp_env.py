@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections import deque
 from typing import Any
 
 import gymnasium as gym
@@ -13,8 +14,26 @@ from gymnasium import spaces
 from prosthetic_grasp.env import hand_constants as hc
 from prosthetic_grasp.env.human_reaches import HumanReach, load_reaches, select_reaches
 from prosthetic_grasp.env.observations import ELEMENT_BOUNDS, ELEMENT_SIZES, validate_obs_set
+from prosthetic_grasp.env.randomization import (
+    DomainRandomization,
+    ObjectDefaults,
+    apply_actuator_strength,
+    apply_object,
+    option_streams,
+)
 from prosthetic_grasp.env.reach_replay import DEFAULT_TIME_STRETCH, HumanReachTransport
-from prosthetic_grasp.env.transport import DELTA_FRACTION, MinimumJerkTransport
+from prosthetic_grasp.env.transport import (
+    DELTA_FRACTION,
+    MinimumJerkTransport,
+    PathTransport,
+    rollout_positions,
+    tremor_offsets,
+    warp_piece,
+)
+
+MIN_GRASP_HEIGHT: float = 0.05  # (m) palm centre at the grasp point, at least (palm half height 0.045 m).
+MIN_JERK_ONLY: tuple[str, ...] = ("transport_duration", "speed_profile", "lateral_offset")
+"""Randomization options of the minimum-jerk model; a recorded reach brings its own."""
 
 ACTION_MODES: tuple[str, ...] = ("synergy", "fingers")
 TRANSPORTS: tuple[str, ...] = ("min_jerk", "human")
@@ -81,6 +100,13 @@ class ProstheticGraspEnv(gym.Env):
     with its final approach along the palm normal (heading from `start_angle` as above); the grasp point
     is shifted by U(-`plane_offset`, `plane_offset`) in x and y. See `env/reach_replay.py`.
 
+    `randomization` (a `DomainRandomization` or a dict of option -> (low, high)) varies the world at each
+    reset: object size, mass, friction and shape; the reach's duration, speed profile, sideways start
+    offset and tremor; observation noise and delay; actuator strength. All off by default (the paper's
+    world); see `env/randomization.py`. With observation noise or delay, the observation and the sensed
+    values in info (closure, distance, normalized_distance) are noisy and late alike; object_height,
+    lifted and is_success stay true. `info["world"]` at reset holds the draw.
+
     ## Episode End
     Terminated when the object's centre of mass drops `drop_tolerance` (0.5 cm) below rest (it was
     knocked over). Truncated after 251 control steps (50 Hz), when the lift has ended; with human reaches,
@@ -120,6 +146,7 @@ class ProstheticGraspEnv(gym.Env):
         reach_ids: str | list[str] | None = None,
         time_stretch: float = DEFAULT_TIME_STRETCH,
         plane_offset: float = 0.01,
+        randomization: DomainRandomization | dict | None = None,
     ) -> None:
         self.obs_elements = validate_obs_set(obs_set)
         if action_mode not in ACTION_MODES:
@@ -155,6 +182,15 @@ class ProstheticGraspEnv(gym.Env):
         elif any(v for v in (reaches, subjects, start_styles, reach_ids)):
             raise ValueError("reaches, subjects, start_styles and reach_ids need transport='human'")
         self.current_reach: HumanReach | None = None
+        if not isinstance(randomization, DomainRandomization):
+            randomization = DomainRandomization.from_dict(randomization)
+        self.randomization = randomization
+        if transport == "human" and any(name in randomization.enabled for name in MIN_JERK_ONLY):
+            raise ValueError(f"randomization of {', '.join(MIN_JERK_ONLY)} needs transport='min_jerk'")
+        self._streams = option_streams(None)
+        self.world: dict[str, Any] = randomization.sample(self._streams)
+        self._rest_height = hc.OBJECT_REST_HEIGHT
+        self._sensed: deque | None = None
 
         self.model = mujoco.MjModel.from_xml_path(str(hc.SCENE_XML))
         self.data = mujoco.MjData(self.model)
@@ -163,13 +199,9 @@ class ProstheticGraspEnv(gym.Env):
         self._renderer: mujoco.Renderer | None = None
         self._read_model_indices()
 
-        # Approach T/2 then lift T/3 (SPEC 2), each rounded to whole control steps.
-        dt = hc.CONTROL_TIMESTEP
-        self._piece_durations = (
-            round(self.transport_duration / 2 / dt) * dt,
-            round(self.transport_duration / 3 / dt) * dt,
-        )
-        self.max_episode_steps = round(sum(self._piece_durations) / dt) + 1
+        self._piece_durations = self._pieces(self.transport_duration)
+        longest = max([self.transport_duration, *(randomization.transport_duration or ())])
+        self.max_episode_steps = round(sum(self._pieces(longest)) / hc.CONTROL_TIMESTEP) + 1
         if self.reaches:
             longest = max(self.reaches, key=lambda r: r.duration)
             self.max_episode_steps = self._replay(longest, np.zeros(3), 0.0).n_steps
@@ -220,6 +252,10 @@ class ProstheticGraspEnv(gym.Env):
         self._palm_site = m.site(hc.PALM_SITE).id
         self._object_geom = m.geom(hc.OBJECT_GEOM).id
         self._hand_body = m.body(hc.HAND_BODY).id
+        self._object_body = m.body(hc.OBJECT_BODY).id
+        self._object_defaults = ObjectDefaults.read(m, self._object_geom, self._object_body)
+        self._act_gain = m.actuator_gainprm[self._act_slice, 0].copy()
+        self._act_force = m.actuator_forcerange[self._act_slice].copy()
         self._n_substeps = hc.N_SUBSTEPS
         self._watch_divergence()
         if not math.isclose(m.opt.timestep, hc.PHYSICS_TIMESTEP):
@@ -245,7 +281,7 @@ class ProstheticGraspEnv(gym.Env):
             )
         self._steps += 1
 
-        lift = d.qpos[self._obj_qadr + 2] - hc.OBJECT_REST_HEIGHT
+        lift = d.qpos[self._obj_qadr + 2] - self._rest_height
         if not math.isfinite(lift):
             raise PhysicsDivergenceError(f"non-finite object state at t={d.time:.3f} s")
         reward = self._reward(lift)
@@ -259,8 +295,18 @@ class ProstheticGraspEnv(gym.Env):
         """Sample a new reach and put the hand, half closed, at its start."""
         super().reset(seed=seed)
         m, d = self.model, self.data
+        if seed is not None:
+            self._streams = option_streams(seed)
+        world = self.world = self.randomization.sample(self._streams)
+        placed = apply_object(m, self._object_geom, self._object_body, self._object_defaults, world)
+        self._rest_height = placed.rest_height
+        apply_actuator_strength(m, self._act_slice, self._act_gain, self._act_force, world["actuator_strength"])
         mujoco.mj_resetData(m, d)
-        start, grasp, quat = self._sample_reach()
+        start, grasp, quat = self._sample_reach(
+            placed.reach_radius - hc.OBJECT_RADIUS, world["lateral_offset"] or 0.0, placed.height
+        )
+        # Symmetric about its axis except a box, which is turned to face the hand (identity for the paper).
+        facing = quat.copy() if world["object_shapes"] == "box" else np.array([1.0, 0.0, 0.0, 0.0])
         if self.reaches:
             self.current_reach = self.reaches[int(self.np_random.integers(len(self.reaches)))]
             offset = self.np_random.uniform(-self.plane_offset, self.plane_offset, size=2)
@@ -270,28 +316,56 @@ class ProstheticGraspEnv(gym.Env):
             self.episode_steps = self.transport.n_steps
         else:
             lift_goal = grasp + np.array([0.0, 0.0, self.lift_distance])
+            pieces = self._pieces(world["transport_duration"]) if world["transport_duration"] else self._piece_durations
             self.transport = MinimumJerkTransport(
-                [start, grasp, lift_goal], self._piece_durations, hc.CONTROL_TIMESTEP, DELTA_FRACTION
+                [start, grasp, lift_goal], pieces, hc.CONTROL_TIMESTEP, DELTA_FRACTION
             )
+            self.episode_steps = self.transport.n_steps + 1
+            if world["speed_profile"] or world["tremor_amplitude"]:
+                path = rollout_positions(self.transport)
+                if world["speed_profile"]:
+                    path = warp_piece(path, round(pieces[0] / hc.CONTROL_TIMESTEP), world["speed_profile"])
+                self.transport = PathTransport(path, np.tile(quat, (len(path), 1)))
+        if world["tremor_amplitude"]:
+            tremor = world["tremor_amplitude"]
+            offsets = tremor_offsets(len(self.transport.positions), hc.CONTROL_TIMESTEP, **tremor)
+            self.transport.positions = self.transport.positions + offsets
+            start = self.transport.positions[0]
         d.qpos[self._hand_qadr : self._hand_qadr + 3] = start
         d.qpos[self._hand_qadr + 3 : self._hand_qadr + 7] = quat
         d.mocap_pos[self._mocap_id] = start
         d.mocap_quat[self._mocap_id] = quat
-        d.qpos[self._obj_qadr : self._obj_qadr + 3] = (0.0, 0.0, hc.OBJECT_REST_HEIGHT)
-        d.qpos[self._obj_qadr + 3 : self._obj_qadr + 7] = (1.0, 0.0, 0.0, 0.0)
+        d.qpos[self._obj_qadr : self._obj_qadr + 3] = (0.0, 0.0, self._rest_height)
+        d.qpos[self._obj_qadr + 3 : self._obj_qadr + 7] = facing
         self._set_hand_closure(hc.INITIAL_CLOSURE)
         d.ctrl[self._thumb_rot_act] = hc.THUMB_ROTATION_OPPOSED
         mujoco.mj_forward(m, d)
         self._steps = 0
         self._episode_return = 0.0
         self._initial_distance_xy = float(np.linalg.norm(self._r_rel()[:2]))
-        return self._observe(d.qpos[self._obj_qadr + 2] - hc.OBJECT_REST_HEIGHT)
+        noisy = world["obs_noise"] is not None or world["obs_delay"] is not None
+        self._sensed = deque(maxlen=(world["obs_delay"] or 0) + 1) if noisy else None
+        obs, info = self._observe(d.qpos[self._obj_qadr + 2] - self._rest_height)
+        info["world"] = {k: v for k, v in world.items() if v is not None}
+        if self.current_reach is not None:
+            info["reach"] = self.current_reach.name
+        return obs, info
 
     def _reward(self, lift: float) -> float:
         return 1.0 if lift >= self.lift_threshold else 0.0
 
     # ----------------------------------------------------------------------------------------------
-    def _sample_reach(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    @staticmethod
+    def _pieces(duration: float) -> tuple[float, float]:
+        """Approach T/2 then lift T/3 (SPEC 2), each rounded to whole control steps (s)."""
+        dt = hc.CONTROL_TIMESTEP
+        return round(duration / 2 / dt) * dt, round(duration / 3 / dt) * dt
+
+    def _sample_reach(
+        self, clearance: float = 0.0, sideways: float = 0.0, object_height: float = 2 * hc.OBJECT_HALF_HEIGHT
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Start, grasp point and hand orientation. `clearance` (m) moves both back (a wider object),
+        `sideways` (m) shifts the start only; the grasp height scales with the object's height."""
         rng = self.np_random
         r = rng.uniform(*self.start_radius)
         theta = rng.uniform(*self.start_angle)
@@ -302,9 +376,11 @@ class ProstheticGraspEnv(gym.Env):
         lateral = np.array([-math.sin(yaw), math.cos(yaw), 0.0])
         # Object at the origin; the palm centre sits behind it and shifted so the object is on the finger side.
         side = -hc.GRASP_OFFSET_LATERAL * lateral
-        grasp = -hc.GRASP_OFFSET_FORWARD * forward + side
+        grasp = -(hc.GRASP_OFFSET_FORWARD + clearance) * forward + side
+        if object_height != 2 * hc.OBJECT_HALF_HEIGHT:
+            grasp_z = max(grasp_z * object_height / (2 * hc.OBJECT_HALF_HEIGHT), MIN_GRASP_HEIGHT)
         grasp[2] = grasp_z
-        start = -r * forward + side
+        start = -(r + clearance) * forward + side + sideways * lateral
         start[2] = self.start_height
         quat = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
         return start, grasp, quat
@@ -379,7 +455,22 @@ class ProstheticGraspEnv(gym.Env):
             "episode_return": self._episode_return,
             "time": self._steps * hc.CONTROL_TIMESTEP,
         }
+        if self._sensed is not None:
+            obs = self._sense(obs, info)
         return obs, info
+
+    def _sense(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+        """Observation noise and delay, applied alike to the observation and the sensed info values."""
+        keys = ("closure", "distance", "normalized_distance")
+        reading = np.concatenate([obs, [info[k] for k in keys]])
+        if self.world["obs_noise"]:
+            reading = reading + self._streams["obs_noise"].normal(0.0, self.world["obs_noise"], reading.shape)
+        if not self._sensed:  # at reset: as if the sensors had read this all along
+            self._sensed.extend([reading] * self._sensed.maxlen)
+        self._sensed.append(reading)
+        late = self._sensed[0]
+        info.update(zip(keys, late[-3:].tolist()))
+        return late[:-3].copy()
 
     # ----------------------------------------------------------------------------------------------
     def hand_object_contacts(self) -> int:

@@ -26,6 +26,7 @@ import math
 import numpy as np
 
 from prosthetic_grasp.env.human_reaches import HumanReach
+from prosthetic_grasp.env.transport import PathTransport
 
 DEFAULT_TIME_STRETCH: float = 2.5  # recorded time x 2.5 (the authors' follow-up study).
 HOLD_TIME: float = 0.4  # (s) the hand stays at the last recorded pose this long (the authors: 20 steps).
@@ -78,7 +79,7 @@ def interpolate_positions(t: np.ndarray, x: np.ndarray, at: np.ndarray) -> np.nd
     return np.stack([np.interp(at, t, x[:, k]) for k in range(x.shape[1])], axis=1)
 
 
-class HumanReachTransport:
+class HumanReachTransport(PathTransport):
     """A recorded reach mapped into the scene and sampled once per control step.
 
     Args:
@@ -134,40 +135,9 @@ class HumanReachTransport:
         relative = quat_multiply(quat_multiply(q_turn, relative), quat_conjugate(q_turn))
         quats = quat_multiply(relative, yaw_quat(heading))
 
-        self.positions = np.concatenate([positions, np.repeat(positions[-1:], n_hold, axis=0)])
-        self.quats = np.concatenate([quats, np.repeat(quats[-1:], n_hold, axis=0)])
-        self.positions.setflags(write=False)
-        self.quats.setflags(write=False)
         self.reached_time = float(t_reached)
         """time of the recording's `reached` phase after stretching (s from the start)"""
-        self.reset()
-
-    @property
-    def n_steps(self) -> int:
-        """Control steps from the start pose to the end of the hold."""
-        return len(self.positions) - 1
-
-    @property
-    def finished(self) -> bool:
-        return self._index >= self.n_steps
-
-    @property
-    def position(self) -> np.ndarray:
-        """Palm-centre position now (m), a copy."""
-        return self.positions[self._index].copy()
-
-    @property
-    def quat(self) -> np.ndarray:
-        """Hand orientation now (w, x, y, z), a copy."""
-        return self.quats[self._index].copy()
-
-    def reset(self) -> np.ndarray:
-        """Back to the start pose; returns the position."""
-        self._index = 0
-        return self.position
-
-    def step(self) -> np.ndarray:
-        """Advance one control step (the last pose is held); returns the new position."""
-        if self._index < self.n_steps:
-            self._index += 1
-        return self.positions[self._index]
+        super().__init__(
+            np.concatenate([positions, np.repeat(positions[-1:], n_hold, axis=0)]),
+            np.concatenate([quats, np.repeat(quats[-1:], n_hold, axis=0)]),
+        )

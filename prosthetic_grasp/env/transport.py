@@ -150,3 +150,75 @@ class MinimumJerkTransport:
                 return a + (b - a) * min_jerk_profile(s)
             start += duration
         return self.waypoints[-1].copy()
+
+
+class PathTransport:
+    """A hand path computed in advance, one pose per control step (the last one is held).
+
+    Args:
+        positions: (n + 1, 3) palm-centre positions (m), the first at reset.
+        quats: (n + 1, 4) hand orientations (w, x, y, z).
+    """
+
+    def __init__(self, positions: np.ndarray, quats: np.ndarray) -> None:
+        self.positions = np.asarray(positions, dtype=np.float64)
+        self.quats = np.asarray(quats, dtype=np.float64)
+        if self.positions.ndim != 2 or self.positions.shape[1] != 3 or len(self.positions) < 2:
+            raise ValueError(f"positions must have shape (n + 1, 3) with n >= 1, got {self.positions.shape}")
+        if self.quats.shape != (len(self.positions), 4):
+            raise ValueError(f"quats must have shape ({len(self.positions)}, 4), got {self.quats.shape}")
+        self.reset()
+
+    @property
+    def n_steps(self) -> int:
+        """Control steps from the first pose to the last."""
+        return len(self.positions) - 1
+
+    @property
+    def finished(self) -> bool:
+        return self._index >= self.n_steps
+
+    @property
+    def position(self) -> np.ndarray:
+        """Palm-centre position now (m), a copy."""
+        return self.positions[self._index].copy()
+
+    @property
+    def quat(self) -> np.ndarray:
+        """Hand orientation now (w, x, y, z), a copy."""
+        return self.quats[self._index].copy()
+
+    def reset(self) -> np.ndarray:
+        """Back to the first pose; returns the position."""
+        self._index = 0
+        return self.position
+
+    def step(self) -> np.ndarray:
+        """Advance one control step (the last pose is held); returns the new position."""
+        if self._index < self.n_steps:
+            self._index += 1
+        return self.positions[self._index]
+
+
+def rollout_positions(transport: MinimumJerkTransport) -> np.ndarray:
+    """Every position of a minimum-jerk transport from its start to its end, (n_steps + 1, 3)."""
+    transport.reset()
+    path = [transport.position] + [transport.step() for _ in range(transport.n_steps)]
+    transport.reset()
+    return np.array(path)
+
+
+def warp_piece(positions: np.ndarray, n_piece: int, exponent: float) -> np.ndarray:
+    """Re-time the first `n_piece` steps of a path by s -> s^exponent (same path, other speed profile)."""
+    out = positions.copy()
+    s = (np.arange(n_piece + 1) / n_piece) ** exponent * n_piece
+    for k in range(3):
+        out[: n_piece + 1, k] = np.interp(s, np.arange(n_piece + 1), positions[: n_piece + 1, k])
+    return out
+
+
+def tremor_offsets(n: int, dt: float, amplitude: float, frequency: float, phase: float,
+                   direction: np.ndarray) -> np.ndarray:  # fmt: skip
+    """(n, 3) sinusoidal tremor displacements (m) along a unit `direction`."""
+    t = np.arange(n) * dt
+    return amplitude * np.sin(2 * np.pi * frequency * t + phase)[:, None] * np.asarray(direction)[None, :]

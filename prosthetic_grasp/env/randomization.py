@@ -1,0 +1,268 @@
+"""Domain randomization: what a reset may vary beyond the paper's fixed world, all off by default.
+
+`DomainRandomization` lists the options; each is None (off: the paper's value) or a (low, high) range
+drawn uniformly at every reset (`object_shapes`: a tuple of shapes drawn uniformly). Each option draws
+from its own random stream, seeded by `reset(seed=...)`, so turning one on changes only what it names.
+`apply_object` and `apply_actuator_strength` write a sample into a MuJoCo model.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from prosthetic_grasp.env import hand_constants as hc
+
+SHAPES: tuple[str, ...] = ("cylinder", "box", "sphere", "capsule")
+"""Objects a cylindrical (power) grasp can hold; all stand upright on the table."""
+
+DEFAULT_OBJECT: dict[str, Any] = {
+    "shape": "cylinder",
+    "radius": hc.OBJECT_RADIUS,  # (m) cylinder/capsule/sphere radius, box half width
+    "height": 2 * hc.OBJECT_HALF_HEIGHT,  # (m) full height (a sphere's is its diameter)
+    "mass": None,  # (kg) None: from the scene's density
+    "friction": None,  # sliding friction coefficient; None: the scene's
+}
+
+# Limits that keep the world physical and graspable by this hand (checked when options are made).
+LIMITS: dict[str, tuple[float, float]] = {
+    "object_radius": (0.01, 0.045),  # m
+    "object_height": (0.06, 0.40),  # m
+    "object_mass": (0.01, 3.0),  # kg
+    "object_friction": (0.05, 3.0),
+    "transport_duration": (3.0, 12.0),  # s
+    "speed_profile": (0.5, 2.0),  # exponent of the approach's time warp
+    "lateral_offset": (-0.15, 0.15),  # m
+    "tremor_amplitude": (0.0, 0.02),  # m
+    "obs_noise": (0.0, 1.0),  # std, in each element's units
+    "obs_delay": (0, 10),  # control steps
+    "actuator_strength": (0.1, 3.0),  # factor
+}
+
+TREMOR_FREQUENCY: tuple[float, float] = (8.0, 12.0)  # (Hz) physiological tremor band.
+SPHERE_RADIUS: float = 0.04  # (m) a sphere's radius unless object_radius is randomized (an orange).
+
+
+@dataclass(frozen=True)
+class DomainRandomization:
+    """Ranges a reset draws from; every field None keeps the paper's world."""
+
+    object_radius: tuple[float, float] | None = None
+    """object radius (m; a box's half width)"""
+    object_height: tuple[float, float] | None = None
+    """object height (m; ignored for spheres)"""
+    object_mass: tuple[float, float] | None = None
+    """object mass (kg; the scene's is about 0.49 kg)"""
+    object_friction: tuple[float, float] | None = None
+    """sliding friction coefficient of the object (the scene's is 1)"""
+    object_shapes: tuple[str, ...] | None = None
+    """shapes drawn uniformly: cylinder, box, sphere, capsule"""
+    transport_duration: tuple[float, float] | None = None
+    """the reach's total time T (s; the paper's is 6: approach T/2, lift T/3)"""
+    speed_profile: tuple[float, float] | None = None
+    """exponent k of the approach's time warp s -> s^k (1: the minimum-jerk bell; < 1 arrives early and
+    lingers, > 1 starts slowly and arrives fast)"""
+    lateral_offset: tuple[float, float] | None = None
+    """sideways shift of the start point (m), so the reach comes in at an angle to the palm normal"""
+    tremor_amplitude: tuple[float, float] | None = None
+    """amplitude of an 8-12 Hz tremor added to the hand path in a random direction (m)"""
+    obs_noise: tuple[float, float] | None = None
+    """standard deviation of Gaussian noise added to every observation element, in its own units"""
+    obs_delay: tuple[int, int] | None = None
+    """control steps by which observations arrive late (whole numbers)"""
+    actuator_strength: tuple[float, float] | None = None
+    """factor on the finger actuators' gain and torque limit"""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if value is None:
+                continue
+            if f.name == "object_shapes":
+                shapes = (value,) if isinstance(value, str) else tuple(value)
+                unknown = [s for s in shapes if s not in SHAPES]
+                if not shapes or unknown:
+                    raise ValueError(f"object_shapes={value!r}: choose from {', '.join(SHAPES)}")
+                object.__setattr__(self, f.name, shapes)
+                continue
+            try:
+                low, high = (float(v) for v in value)
+            except (TypeError, ValueError):
+                raise ValueError(f"{f.name}={value!r} must be a (low, high) pair") from None
+            lo_limit, hi_limit = LIMITS[f.name]
+            if not (math.isfinite(low) and math.isfinite(high)):
+                raise ValueError(f"{f.name}={value!r} must be finite")
+            if low > high:
+                raise ValueError(f"{f.name}: low {low:g} > high {high:g}; give the range as (low, high)")
+            if low < lo_limit or high > hi_limit:
+                raise ValueError(f"{f.name}=({low:g}, {high:g}) must lie within [{lo_limit:g}, {hi_limit:g}]")
+            if f.name == "obs_delay" and (low != int(low) or high != int(high)):
+                raise ValueError(f"obs_delay={value!r} must be whole numbers of control steps")
+            object.__setattr__(self, f.name, (low, high))
+
+    @property
+    def enabled(self) -> tuple[str, ...]:
+        """Names of the options that are on."""
+        return tuple(f.name for f in fields(self) if getattr(self, f.name) is not None)
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any] | None) -> DomainRandomization:
+        """From a mapping of option -> range (unknown names are refused in one line)."""
+        values = dict(values or {})
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"unknown randomization option {unknown[0]!r}; choose from {', '.join(sorted(known))}")
+        return cls(**values)
+
+    def sample(self, rngs: dict[str, np.random.Generator]) -> dict[str, Any]:
+        """One draw of every option (None where off), each from its own stream in `rngs`."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if value is None:
+                out[f.name] = None
+            elif f.name == "object_shapes":
+                out[f.name] = value[int(rngs[f.name].integers(len(value)))]
+            elif f.name == "obs_delay":
+                out[f.name] = int(rngs[f.name].integers(int(value[0]), int(value[1]) + 1))
+            elif f.name == "tremor_amplitude":
+                rng = rngs[f.name]
+                direction = rng.normal(size=3)
+                out[f.name] = {
+                    "amplitude": float(rng.uniform(*value)),
+                    "frequency": float(rng.uniform(*TREMOR_FREQUENCY)),
+                    "phase": float(rng.uniform(0, 2 * math.pi)),
+                    "direction": direction / np.linalg.norm(direction),
+                }
+            else:
+                out[f.name] = float(rngs[f.name].uniform(*value))
+        return out
+
+
+def option_streams(seed: int | None) -> dict[str, np.random.Generator]:
+    """One independent generator per option, from the reset seed."""
+    return {
+        f.name: np.random.default_rng(None if seed is None else [seed, 0x5EED, i])
+        for i, f in enumerate(fields(DomainRandomization))
+    }
+
+
+# --------------------------------------------------------------------------------------------------
+# Writing a sample into the model.
+@dataclass(frozen=True)
+class ObjectDefaults:
+    """The scene's object, read once, so every reset starts from it."""
+
+    geom_type: int
+    size: np.ndarray
+    rbound: float
+    aabb: np.ndarray
+    mass: float
+    inertia: np.ndarray
+    friction: np.ndarray
+
+    @classmethod
+    def read(cls, model: mujoco.MjModel, geom: int, body: int) -> ObjectDefaults:
+        return cls(int(model.geom_type[geom]), model.geom_size[geom].copy(), float(model.geom_rbound[geom]),
+                   model.geom_aabb[geom].copy(), float(model.body_mass[body]), model.body_inertia[body].copy(),
+                   model.geom_friction[geom].copy())  # fmt: skip
+
+
+def object_geometry(shape: str, radius: float, height: float) -> tuple[int, np.ndarray, float, np.ndarray, float]:
+    """MuJoCo type, size, bounding radius, box half-extents and standing centre height of an object."""
+    half = height / 2
+    g = mujoco.mjtGeom
+    r = radius
+    if shape == "cylinder":
+        return int(g.mjGEOM_CYLINDER), np.array([r, half, 0]), math.hypot(r, half), np.array([r, r, half]), half
+    if shape == "box":
+        bound = math.sqrt(2 * r * r + half * half)
+        return int(g.mjGEOM_BOX), np.array([r, r, half]), bound, np.array([r, r, half]), half
+    if shape == "capsule":
+        cyl = max(half - r, 0.0)  # the capsule is `height` tall overall
+        return int(g.mjGEOM_CAPSULE), np.array([r, cyl, 0]), cyl + r, np.array([r, r, cyl + r]), cyl + r
+    if shape == "sphere":
+        return int(g.mjGEOM_SPHERE), np.array([r, 0, 0]), r, np.array([r, r, r]), r
+    raise ValueError(f"unknown shape {shape!r}; choose from {', '.join(SHAPES)}")
+
+
+def solid_volume_and_inertia(shape: str, radius: float, height: float) -> tuple[float, np.ndarray]:
+    """Volume (m^3) and principal inertia per unit mass (m^2) of a solid, uniform object."""
+    h, r = height, radius
+    if shape == "cylinder":
+        return math.pi * r * r * h, np.array([(3 * r * r + h * h) / 12, (3 * r * r + h * h) / 12, r * r / 2])
+    if shape == "box":
+        w = 2 * r
+        return w * w * h, np.array([(w * w + h * h) / 12, (w * w + h * h) / 12, w * w / 6])
+    if shape == "sphere":
+        return 4 / 3 * math.pi * r**3, np.full(3, 0.4 * r * r)
+    # capsule: approximated by a cylinder of the same overall height (within a few % for these sizes).
+    return solid_volume_and_inertia("cylinder", r, h)
+
+
+@dataclass(frozen=True)
+class PlacedObject:
+    """What the reach needs to know about the object of this episode."""
+
+    rest_height: float
+    """centre height standing on the table (m)"""
+    reach_radius: float
+    """distance of its surface from its axis towards the hand (m)"""
+    height: float
+    """overall height (m)"""
+
+
+def apply_object(model: mujoco.MjModel, geom: int, body: int, defaults: ObjectDefaults, sample: dict) -> PlacedObject:
+    """Write the object of `sample` into the model."""
+    shape = sample["object_shapes"] or DEFAULT_OBJECT["shape"]
+    radius = sample["object_radius"] or (SPHERE_RADIUS if shape == "sphere" else DEFAULT_OBJECT["radius"])
+    height = sample["object_height"] or DEFAULT_OBJECT["height"]
+    if shape == "sphere":
+        height = 2 * radius
+    reach_radius = radius  # a box is turned to face the hand (the environment sets its yaw)
+    changed = shape != "cylinder" or radius != DEFAULT_OBJECT["radius"] or height != DEFAULT_OBJECT["height"]
+    if not changed and sample["object_mass"] is None and sample["object_friction"] is None:
+        _restore_object(model, geom, body, defaults)
+        return PlacedObject(hc.OBJECT_REST_HEIGHT, hc.OBJECT_RADIUS, 2 * hc.OBJECT_HALF_HEIGHT)
+    gtype, size, rbound, aabb_half, rest = object_geometry(shape, radius, height)
+    model.geom_type[geom] = gtype
+    model.geom_size[geom] = size
+    model.geom_rbound[geom] = rbound
+    model.geom_aabb[geom] = np.concatenate([np.zeros(3), aabb_half])
+    volume, unit_inertia = solid_volume_and_inertia(shape, radius, height)
+    density = defaults.mass / solid_volume_and_inertia("cylinder", hc.OBJECT_RADIUS, 2 * hc.OBJECT_HALF_HEIGHT)[0]
+    mass = sample["object_mass"] if sample["object_mass"] is not None else density * volume
+    model.body_mass[body] = mass
+    model.body_inertia[body] = mass * unit_inertia
+    friction = defaults.friction.copy()
+    if sample["object_friction"] is not None:
+        friction[0] = sample["object_friction"]
+    model.geom_friction[geom] = friction
+    return PlacedObject(rest, reach_radius, height)
+
+
+def _restore_object(model: mujoco.MjModel, geom: int, body: int, d: ObjectDefaults) -> None:
+    model.geom_type[geom] = d.geom_type
+    model.geom_size[geom] = d.size
+    model.geom_rbound[geom] = d.rbound
+    model.geom_aabb[geom] = d.aabb
+    model.body_mass[body] = d.mass
+    model.body_inertia[body] = d.inertia
+    model.geom_friction[geom] = d.friction
+
+
+def apply_actuator_strength(model: mujoco.MjModel, actuators: slice, gain: np.ndarray, force: np.ndarray,
+                            factor: float | None) -> None:  # fmt: skip
+    """Scale the finger velocity servos' gain kv and torque limit by `factor` (None: the scene's)."""
+    f = 1.0 if factor is None else factor
+    model.actuator_gainprm[actuators, 0] = gain * f
+    model.actuator_biasprm[actuators, 2] = -gain * f
+    model.actuator_forcerange[actuators] = force * f

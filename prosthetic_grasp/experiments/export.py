@@ -1,0 +1,87 @@
+"""Export a trained policy as one standalone file: ONNX (for `prosthetic_grasp.runtime`) or TorchScript.
+
+The exported graph maps a raw measurement to the test-time command: normalize with the run's running
+mean and standard deviation, clip at the run's bound, take the policy's mean, squash by tanh, clip to
+[-1, 1]. It accepts one measurement (n_obs,) or a batch (batch, n_obs) in float64; normalization runs in
+float64 and the network in float32, exactly as `TrainedPolicy` does.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import io
+import json
+import warnings
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from prosthetic_grasp.experiments.trained_policy import TrainedPolicy
+from prosthetic_grasp.runtime import INPUT_NAME, METADATA_KEY, OUTPUT_NAME
+
+FORMATS: dict[str, str] = {"onnx": ".onnx", "torchscript": ".pt"}
+"""Export format -> file suffix."""
+
+
+class DeployablePolicy(nn.Module):
+    """Normalization, the policy trunk's mean and the squash, as one module with no Python-side state."""
+
+    def __init__(self, policy: TrainedPolicy) -> None:
+        super().__init__()
+        self.trunk = policy.policy.trunk
+        self.n_act = policy.n_act
+        self.obs_clip = float(min(policy.obs_clip, 1e30))  # no normalization: a bound nothing reaches
+        self.register_buffer("obs_mean", torch.as_tensor(policy.obs_mean, dtype=torch.float64))
+        self.register_buffer("obs_inv_std", torch.as_tensor(policy.obs_inv_std, dtype=torch.float64))
+
+    def forward(self, measurement: torch.Tensor) -> torch.Tensor:
+        z = torch.clamp((measurement - self.obs_mean) * self.obs_inv_std, -self.obs_clip, self.obs_clip)
+        mean = self.trunk(z.float())[..., : self.n_act]
+        return torch.clamp(torch.tanh(mean), -1.0, 1.0)
+
+
+def missing_requirement(fmt: str) -> str | None:
+    """What must be installed for `fmt`, or None when it can be written."""
+    if fmt not in FORMATS:
+        return f"unknown export format {fmt!r}; choose one of {', '.join(FORMATS)}"
+    if fmt == "onnx" and importlib.util.find_spec("onnx") is None:
+        return "ONNX export needs the onnx package: pip install 'prosthetic-grasp[deploy]'"
+    return None
+
+
+def export_policy(policy: TrainedPolicy, fmt: str, out: str | Path, source: str = "") -> Path:
+    """Write `policy` to `out` in `fmt` (atomically); returns the path."""
+    problem = missing_requirement(fmt)
+    if problem:
+        raise ValueError(problem)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    module = DeployablePolicy(policy).eval()
+    cfg = policy.config
+    metadata = {"n_obs": policy.n_obs, "n_act": policy.n_act, "obs_set": cfg["obs_set"],
+                "action_mode": cfg["action_mode"], "source": source, "seed": cfg.get("seed")}  # fmt: skip
+    tmp = out.with_name(f".{out.name}.tmp")
+    example = torch.zeros(1, policy.n_obs, dtype=torch.float64)
+    if fmt == "onnx":
+        import onnx
+
+        buffer = io.BytesIO()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the TorchScript-based exporter's deprecation notice
+            torch.onnx.export(
+                module, (example,), buffer, input_names=[INPUT_NAME], output_names=[OUTPUT_NAME],
+                dynamic_axes={INPUT_NAME: {0: "batch"}, OUTPUT_NAME: {0: "batch"}}, dynamo=False,
+            )  # fmt: skip
+        model = onnx.load_from_string(buffer.getvalue())
+        entry = model.metadata_props.add()
+        entry.key, entry.value = METADATA_KEY, json.dumps(metadata)
+        onnx.checker.check_model(model)
+        tmp.write_bytes(model.SerializeToString())
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)  # TorchScript is deprecated in PyTorch 2.10+
+            scripted = torch.jit.script(module)
+        scripted.save(str(tmp), _extra_files={"prosthetic_grasp.json": json.dumps(metadata)})
+    tmp.replace(out)
+    return out

@@ -1,0 +1,73 @@
+"""Run an exported grasp policy on a controller: one measurement vector in, one finger command out.
+
+Imports NumPy and ONNX Runtime only, never PyTorch. Make the file with
+`prosthetic-grasp export RUN_DIR --format onnx --out policy.onnx`; it holds the observation normalization
+and the action clipping, so the controller feeds raw measurements (the environment's observation vector
+of the run's observation set) and gets commands in [-1, 1].
+
+    from prosthetic_grasp.runtime import GraspController
+    controller = GraspController("policy.onnx")
+    command = controller(measurement)        # float64 measurement (n_obs,) -> float32 command (n_act,)
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+INPUT_NAME: str = "measurement"
+OUTPUT_NAME: str = "command"
+METADATA_KEY: str = "prosthetic_grasp"  # JSON: n_obs, n_act, obs_set, action_mode, source run
+
+
+class GraspController:
+    """A policy exported to ONNX, run by ONNX Runtime on one CPU thread.
+
+    Args:
+        path: an .onnx file written by `prosthetic-grasp export`.
+        threads: ONNX Runtime intra-op threads (1 is fastest for one small vector).
+    """
+
+    def __init__(self, path: str | Path, threads: int = 1) -> None:
+        path = Path(path)
+        if path.suffix != ".onnx":
+            raise ValueError(
+                f"{path}: GraspController runs ONNX files; export one with --format onnx "
+                "(TorchScript files need PyTorch to run)"
+            )
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: no such policy file; write it with 'prosthetic-grasp export'")
+        try:
+            import onnxruntime as ort
+        except ImportError:
+            raise ImportError("GraspController needs onnxruntime: pip install 'prosthetic-grasp[deploy]'") from None
+        options = ort.SessionOptions()
+        options.intra_op_num_threads = threads
+        options.inter_op_num_threads = 1
+        options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+        self._session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+        raw = self._session.get_modelmeta().custom_metadata_map.get(METADATA_KEY)
+        if raw is None:
+            raise ValueError(f"{path}: not written by 'prosthetic-grasp export' (no {METADATA_KEY} metadata)")
+        self.metadata: dict = json.loads(raw)
+        self.n_obs: int = int(self.metadata["n_obs"])
+        self.n_act: int = int(self.metadata["n_act"])
+        self.obs_set: str = self.metadata["obs_set"]
+        self._input = np.empty((1, self.n_obs), dtype=np.float64)
+        self._feed = {INPUT_NAME: self._input}
+
+    def __call__(self, measurement: np.ndarray) -> np.ndarray:
+        """The command (n_act,) in [-1, 1] for one measurement (n_obs,); ValueError on a wrong size or NaN."""
+        m = np.asarray(measurement)
+        if m.shape != (self.n_obs,):
+            raise ValueError(
+                f"measurement must be a vector of {self.n_obs} values (observation set {self.obs_set}), "
+                f"got shape {m.shape}"
+            )
+        self._input[0] = m
+        if not np.isfinite(self._input).all():
+            bad = np.flatnonzero(~np.isfinite(self._input[0]))
+            raise ValueError(f"measurement has NaN or infinite values at index {', '.join(map(str, bad[:5]))}")
+        return self._session.run(None, self._feed)[0][0]
