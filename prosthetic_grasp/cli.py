@@ -243,13 +243,25 @@ def _cmd_train(args: argparse.Namespace) -> int:
 def _evaluate_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("evaluate", help="success rate and mean return of a trained policy on fresh episodes")
     p.add_argument("run_dir", metavar="RUN_DIR", help="a run directory written by 'train'")
-    p.add_argument("--episodes", type=_positive_int, default=100, help="number of episodes")
+    p.add_argument(
+        "--episodes",
+        type=_positive_int,
+        default=None,
+        help="number of episodes (default 100; with --robustness, per cell and policy, default 30)",
+    )
     p.add_argument("--seed", type=int, default=50_000_000, help="seed of the first episode (fresh by default)")
     p.add_argument("--checkpoint", default=None,
                    help="'best' for best_policy.pt, or a checkpoint file; default the final policy.pt")  # fmt: skip
     p.add_argument("--video", default=None, help="write the first --video-episodes episodes to this .mp4/.gif")
     p.add_argument("--video-episodes", type=_positive_int, default=3, help="episodes in the video")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.add_argument(
+        "--robustness",
+        action="store_true",
+        help="success of the policy and the expert under each perturbation family at graded levels; "
+        "writes RUN_DIR/robustness.json and robustness.png",
+    )
+    p.add_argument("--families", default=None, help="with --robustness: comma-separated families (default all)")
     _add_transport_flags(p, "default: the run's own")
     p.set_defaults(func=_cmd_evaluate)
 
@@ -277,6 +289,11 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     except CorruptCheckpointError as exc:
         raise UsageError(str(exc)) from None
     options = _env_options(args, policy.config)
+    if args.robustness:
+        return _robustness(args, run_dir, policy, options)
+    if args.families is not None:
+        raise UsageError("--families needs --robustness")
+    args.episodes = args.episodes or 100
     env = _make_env(options, render_mode="rgb_array" if args.video else None)
     n_render = min(args.video_episodes, args.episodes) if args.video else 0
     summary = run_episodes(env, policy, args.episodes, args.seed, render_episodes=n_render, description="evaluate")
@@ -293,6 +310,37 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     else:
         print(f"{policy_file}: success rate {result['success_rate']:.1%} over {result['episodes']} episodes, "
               f"mean return {result['mean_return']:.2f}")  # fmt: skip
+    return 0
+
+
+def _robustness(args: argparse.Namespace, run_dir, policy, options: dict) -> int:
+    from prosthetic_grasp.experiments.checkpoint import atomic_write_text
+    from prosthetic_grasp.experiments.robustness import (
+        check_families,
+        families_for,
+        robustness_grid,
+        robustness_png,
+        robustness_table,
+    )
+    from prosthetic_grasp.expert import ScriptedExpert
+
+    if args.video:
+        raise UsageError("--video and --robustness cannot be combined")
+    try:
+        families = (check_families([f.strip() for f in args.families.split(",") if f.strip()], options["transport"])
+                    if args.families else families_for(options["transport"]))  # fmt: skip
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    _make_env(options).close()  # a bad option fails here, before any episode
+    policies = {"trained": lambda n: policy, "expert": lambda n: ScriptedExpert(n_actions=n)}
+    rows = robustness_grid(options | {"randomization": None}, policies, args.episodes or 30, args.seed, families)
+    atomic_write_text(run_dir / "robustness.json", json.dumps(rows, indent=1))
+    robustness_png(rows, run_dir / "robustness.png", title=f"{run_dir.name}: success under perturbations")
+    if args.json:
+        print(json.dumps(rows))
+    else:
+        print(robustness_table(rows))
+        print(f"files: {run_dir / 'robustness.json'}, {run_dir / 'robustness.png'}")
     return 0
 
 
@@ -479,6 +527,42 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _demos_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("demos", help="save scripted-expert episodes as a Minari dataset (for --expert-dataset)")
+    p.add_argument("--episodes", type=_positive_int, required=True, help="number of expert episodes")
+    p.add_argument(
+        "--out", required=True, metavar="DIR", help="datasets root; the dataset goes to DIR/prosthetic-grasp/"
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the first episode (then seed+1, ...)")
+    p.add_argument("--obs-set", default="O0", help="observation set O0..O5")
+    p.add_argument("--action-mode", default="synergy", help="synergy (1 command) or fingers (5)")
+    _add_transport_flags(p, "default min_jerk")
+    p.set_defaults(func=_cmd_demos)
+
+
+def _cmd_demos(args: argparse.Namespace) -> int:
+    import importlib.util
+
+    if importlib.util.find_spec("minari") is None:
+        raise UsageError("demos needs minari: pip install 'prosthetic-grasp[demos]'")
+    from prosthetic_grasp.experiments.demos import record_demos
+
+    options = _env_options(args, {"obs_set": args.obs_set, "action_mode": args.action_mode})
+    _make_env(options).close()  # a bad option fails here, before any episode
+    options.pop("randomization")
+    try:
+        path = record_demos(args.out, args.episodes, args.seed, options)
+    except FileExistsError as exc:
+        raise UsageError(str(exc)) from None
+    from prosthetic_grasp.experiments.demos import open_dataset
+
+    meta = open_dataset(path).storage.metadata
+    print(f"dataset {meta['dataset_id']}: {meta['total_episodes']} episodes, {meta['total_steps']} steps, "
+          f"expert success rate {meta['expert_success_rate']:.1%}; files: {path}")  # fmt: skip
+    print(f"train from it: prosthetic-grasp train --expert-dataset {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = OneLineErrorParser(
@@ -492,6 +576,7 @@ def build_parser() -> argparse.ArgumentParser:
     _experiment_parser(sub)
     _figure_parser(sub)
     _export_parser(sub)
+    _demos_parser(sub)
     return parser
 
 

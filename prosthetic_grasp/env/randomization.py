@@ -47,6 +47,26 @@ TREMOR_FREQUENCY: tuple[float, float] = (8.0, 12.0)  # (Hz) physiological tremor
 SPHERE_RADIUS: float = 0.04  # (m) a sphere's radius unless object_radius is randomized (an orange).
 
 
+PRESETS: dict[str, dict[str, Any]] = {
+    "moderate": {
+        "object_radius": (0.02, 0.03),
+        "object_height": (0.18, 0.32),
+        "object_mass": (0.25, 1.0),
+        "object_friction": (0.6, 1.0),
+        "object_shapes": ("cylinder", "capsule", "box"),
+        "transport_duration": (5.0, 7.0),
+        "speed_profile": (0.8, 1.25),
+        "lateral_offset": (-0.02, 0.02),
+        "tremor_amplitude": (0.0, 0.003),
+        "obs_noise": (0.0, 0.005),
+        "obs_delay": (0, 1),
+        "actuator_strength": (0.7, 1.3),
+    },
+}
+"""Named randomizations for training (`prosthetic-grasp train --randomization moderate`): the mildest level of
+every family of the robustness grid at once."""
+
+
 @dataclass(frozen=True)
 class DomainRandomization:
     """Ranges a reset draws from; every field None keeps the paper's world."""
@@ -111,6 +131,26 @@ class DomainRandomization:
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+    @classmethod
+    def parse(cls, text: str) -> DomainRandomization:
+        """From a preset name ("moderate"), a JSON object of option -> [low, high], or "" (off)."""
+        import json
+
+        text = text.strip()
+        if not text:
+            return cls()
+        if text in PRESETS:
+            return cls(**PRESETS[text])
+        try:
+            values = json.loads(text)
+        except json.JSONDecodeError:
+            raise ValueError(
+                f"randomization {text!r} is neither a preset ({', '.join(PRESETS)}) nor a JSON object"
+            ) from None
+        if not isinstance(values, dict):
+            raise ValueError(f"randomization {text!r} must be a JSON object of option -> [low, high]")
+        return cls.from_dict(values)
 
     @classmethod
     def from_dict(cls, values: dict[str, Any] | None) -> DomainRandomization:

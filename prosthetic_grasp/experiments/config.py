@@ -14,6 +14,7 @@ from typing import Any
 from prosthetic_grasp.env.grasp_env import ACTION_MODES, TRANSPORTS
 from prosthetic_grasp.env.human_reaches import ReachDataError, load_reaches, select_reaches
 from prosthetic_grasp.env.observations import OBS_SETS
+from prosthetic_grasp.env.randomization import DomainRandomization
 
 
 class ConfigError(ValueError):
@@ -46,8 +47,12 @@ class TrainConfig:
     """human transport: recorded time is stretched by this factor so the fingers can keep up"""
     plane_offset: float = 0.01
     """human transport: grasp point offset U(-v, v) in x and y (m)"""
+    randomization: str = ""
+    """domain randomization: empty (off, the paper), a preset (moderate) or JSON {"object_mass": [0.2, 1]}"""
     beta: float = 0.3
     """demo-use ratio: floor(beta M) of each minibatch comes from the expert buffer"""
+    expert_dataset: str = ""
+    """fill the expert buffer from this Minari dataset ('prosthetic-grasp demos') instead of live expert steps"""
     episodes: int | None = 500
     """budget in agent episodes (used unless frames is set)"""
     frames: int | None = None
@@ -109,7 +114,7 @@ class TrainConfig:
 
 ENV_FIELDS: tuple[str, ...] = (
     "obs_set", "action_mode", "transport", "reaches", "subjects", "start_styles", "reach_ids", "time_stretch",
-    "plane_offset",
+    "plane_offset", "randomization",
 )  # fmt: skip
 """The config fields that choose the environment (evaluate may override the transport ones)."""
 
@@ -119,6 +124,7 @@ def env_options(config: dict[str, Any]) -> dict[str, Any]:
     defaults = TrainConfig().as_dict()
     options = {name: config.get(name, defaults[name]) for name in ENV_FIELDS}
     options["reaches"] = options["reaches"] or None
+    options["randomization"] = DomainRandomization.parse(options["randomization"] or "")
     return options
 
 
@@ -167,6 +173,27 @@ def make_config(preset: str = "paper", **overrides: Any) -> TrainConfig:
     return config
 
 
+def _check_dataset(c: TrainConfig) -> None:
+    """The dataset exists, opens, and matches the run's observation set and action mode."""
+    from prosthetic_grasp.env.observations import obs_set_size
+
+    try:
+        from prosthetic_grasp.experiments.demos import open_dataset
+
+        dataset = open_dataset(c.expert_dataset)
+    except ImportError:
+        raise ConfigError("expert_dataset needs minari: pip install 'prosthetic-grasp[demos]'") from None
+    except (ValueError, FileNotFoundError) as exc:
+        raise ConfigError(f"expert_dataset: {exc}") from None
+    n_obs, n_act = dataset.observation_space.shape[0], dataset.action_space.shape[0]
+    want_act = 1 if c.action_mode == "synergy" else 5
+    if n_obs != obs_set_size(c.obs_set) or n_act != want_act:
+        raise ConfigError(
+            f"expert_dataset {c.expert_dataset!r} holds {n_obs} observations and {n_act} actions; "
+            f"obs_set={c.obs_set} with action_mode={c.action_mode} needs {obs_set_size(c.obs_set)} and {want_act}"
+        )
+
+
 def validate(c: TrainConfig) -> None:
     """Raise ConfigError naming the first field that cannot work."""
 
@@ -185,6 +212,10 @@ def validate(c: TrainConfig) -> None:
         raise bad("time_stretch", "must be a finite number > 0")
     if not (isinstance(c.plane_offset, int | float) and 0 <= c.plane_offset <= 0.1):
         raise bad("plane_offset", "must be in [0, 0.1] m")
+    try:
+        DomainRandomization.parse(c.randomization)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     if c.transport == "human":
         try:
             select_reaches(load_reaches(c.reaches or None), c.subjects, c.start_styles, c.reach_ids)
@@ -227,7 +258,9 @@ def validate(c: TrainConfig) -> None:
         value = getattr(c, name)
         if not isinstance(value, int) or value < 0:
             raise bad(name, "must be a whole number >= 0")
-    if c.beta > 0 and c.expert_steps == 0:
+    if c.expert_dataset:
+        _check_dataset(c)
+    if c.beta > 0 and c.expert_steps == 0 and not c.expert_dataset:
         raise ConfigError(f"beta={c.beta} needs expert transitions: set expert_steps >= 1 or beta=0")
     if c.beta < 1 and c.policy_steps == 0:
         raise ConfigError("beta < 1 needs agent transitions: policy_steps >= 1")

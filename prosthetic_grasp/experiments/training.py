@@ -100,6 +100,8 @@ class Trainer:
         self.expert_stream = _Stream(expert_env, obs, info)
         self.normalizer.update(self.agent_stream.obs)
         self.normalizer.update(self.expert_stream.obs)
+        if c.expert_dataset:
+            self._fill_expert_buffer(c.expert_dataset)
 
         self.frames = 0
         self.tests = 0
@@ -112,6 +114,21 @@ class Trainer:
 
     # ------------------------------------------------------------------------------------------
     # Collection.
+    def _fill_expert_buffer(self, path: str) -> None:
+        """D' from a recorded Minari dataset instead of live expert steps (the expert stream stays idle)."""
+        from prosthetic_grasp.experiments.demos import demo_transitions
+
+        demos, _ = demo_transitions(path)
+        if len(demos["obs"]) > self.expert_buffer.capacity:
+            raise ValueError(
+                f"{path}: {len(demos['obs'])} transitions exceed buffer_size {self.expert_buffer.capacity}"
+            )
+        for i in range(len(demos["obs"])):
+            self.expert_buffer.add(demos["obs"][i], demos["action"][i], float(demos["reward"][i]),
+                                   demos["next_obs"][i], bool(demos["terminated"][i]))  # fmt: skip
+        self.normalizer.update(demos["obs"])
+        self.normalizer.update(demos["next_obs"][-1:])
+
     def _policy_action(self, obs: np.ndarray) -> np.ndarray:
         return self.agent.act(self.normalizer(obs))
 
@@ -180,7 +197,7 @@ class Trainer:
                 for _ in range(c.policy_steps):
                     self._collect(self.agent_stream, self.rollout_buffer, expert=False)
                     self.frames += 1
-                if c.beta > 0:
+                if c.beta > 0 and not c.expert_dataset:
                     for _ in range(c.expert_steps):
                         self._collect(self.expert_stream, self.expert_buffer, expert=True)
                 if self.frames >= c.learning_starts:

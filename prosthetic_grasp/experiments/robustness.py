@@ -1,0 +1,145 @@
+"""The robustness grid: success of a policy, and of the expert, under each perturbation family at graded levels.
+
+Level 0 is the paper's world; levels 1-3 widen one family at a time (the others stay at the paper's
+values). Every cell runs the same seeds for both policies, so their difference is not sampling luck.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from prosthetic_grasp.env.grasp_env import MIN_JERK_ONLY, ProstheticGraspEnv
+from prosthetic_grasp.env.randomization import DomainRandomization
+from prosthetic_grasp.experiments.plots import plt, save_figure
+from prosthetic_grasp.experiments.rollout import Policy, run_episodes
+
+# family -> levels 1..3 as (label, randomization options or environment arguments).
+GRID: dict[str, list[tuple[str, dict[str, Any]]]] = {
+    "object_radius": [("2-3 cm", {"object_radius": (0.02, 0.03)}), ("1.5-3.5 cm", {"object_radius": (0.015, 0.035)}),
+                      ("1.2-4.5 cm", {"object_radius": (0.012, 0.045)})],
+    "object_height": [("18-32 cm", {"object_height": (0.18, 0.32)}), ("12-38 cm", {"object_height": (0.12, 0.38)}),
+                      ("8-40 cm", {"object_height": (0.08, 0.40)})],
+    "object_mass": [("0.25-1 kg", {"object_mass": (0.25, 1.0)}), ("0.1-1.5 kg", {"object_mass": (0.1, 1.5)}),
+                    ("0.05-3 kg", {"object_mass": (0.05, 3.0)})],
+    "object_friction": [("0.6-1", {"object_friction": (0.6, 1.0)}), ("0.35-1", {"object_friction": (0.35, 1.0)}),
+                        ("0.15-1", {"object_friction": (0.15, 1.0)})],
+    "object_shape": [("capsule", {"object_shapes": ("capsule",)}), ("box", {"object_shapes": ("box",)}),
+                     ("sphere", {"object_shapes": ("sphere",)})],
+    "start_distribution": [("r 0.2-0.6 m", {"start_radius": (0.2, 0.6), "start_angle": (math.pi / 14, math.pi / 5)}),
+                           ("r 0.2-0.8 m", {"start_radius": (0.2, 0.8), "start_angle": (0.0, math.pi / 4)}),
+                           ("r 0.2-1 m", {"start_radius": (0.2, 1.0), "start_angle": (-math.pi / 8, math.pi / 3)})],
+    "transport_duration": [("T 5-7 s", {"transport_duration": (5.0, 7.0)}),
+                           ("T 4-8 s", {"transport_duration": (4.0, 8.0)}),
+                           ("T 3-9 s", {"transport_duration": (3.0, 9.0)})],
+    "speed_profile": [("k 0.8-1.25", {"speed_profile": (0.8, 1.25)}), ("k 0.65-1.5", {"speed_profile": (0.65, 1.5)}),
+                      ("k 0.5-2", {"speed_profile": (0.5, 2.0)})],
+    "lateral_offset": [("+-2 cm", {"lateral_offset": (-0.02, 0.02)}), ("+-5 cm", {"lateral_offset": (-0.05, 0.05)}),
+                       ("+-10 cm", {"lateral_offset": (-0.1, 0.1)})],
+    "tremor": [("1-3 mm", {"tremor_amplitude": (0.001, 0.003)}), ("3-6 mm", {"tremor_amplitude": (0.003, 0.006)}),
+               ("6-12 mm", {"tremor_amplitude": (0.006, 0.012)})],
+    "obs_noise": [("sd 0.005", {"obs_noise": (0.005, 0.005)}), ("sd 0.02", {"obs_noise": (0.02, 0.02)}),
+                  ("sd 0.05", {"obs_noise": (0.05, 0.05)})],
+    "obs_delay": [("20 ms", {"obs_delay": (1, 1)}), ("60 ms", {"obs_delay": (3, 3)}),
+                  ("120 ms", {"obs_delay": (6, 6)})],
+    "actuator_strength": [("x0.7", {"actuator_strength": (0.7, 0.7)}), ("x0.5", {"actuator_strength": (0.5, 0.5)}),
+                          ("x0.3", {"actuator_strength": (0.3, 0.3)})],
+}  # fmt: skip
+"""The perturbation families of `evaluate --robustness` and their levels, mild to severe."""
+
+ENV_ARGUMENTS = ("start_radius", "start_angle")  # levels that are environment arguments, not randomization
+
+
+def families_for(transport: str) -> list[str]:
+    """The families that apply to a transport (recorded reaches bring their own start, timing and offset)."""
+    skip = {"start_distribution", *MIN_JERK_ONLY} if transport == "human" else set()
+    return [f for f in GRID if f not in skip]
+
+
+def check_families(names: Sequence[str], transport: str = "min_jerk") -> list[str]:
+    """The named families, or ValueError naming an unknown one."""
+    allowed = families_for(transport)
+    for name in names:
+        if name not in allowed:
+            raise ValueError(f"unknown perturbation family {name!r} for transport {transport}; "
+                             f"choose from {', '.join(allowed)}")  # fmt: skip
+    return list(names)
+
+
+def robustness_grid(
+    env_options: dict[str, Any],
+    policies: dict[str, Callable[[int], Policy]],
+    episodes: int,
+    seed: int,
+    families: Sequence[str] | None = None,
+    progress: bool = True,
+) -> list[dict[str, Any]]:
+    """Rows of (family, level, label, policy, success_rate, mean_return, episodes).
+
+    Args:
+        env_options: environment arguments of the run (its observation set, transport, ...).
+        policies: name -> factory of a policy for an environment's action count.
+        episodes: episodes per cell and policy (seeds seed, seed + 1, ...).
+    """
+    families = list(families or families_for(env_options.get("transport", "min_jerk")))
+    cells: list[tuple[str, int, str, dict]] = [("nominal", 0, "paper", {})]
+    for family in families:
+        cells += [(family, level, label, kwargs) for level, (label, kwargs) in enumerate(GRID[family], start=1)]
+    base = {k: v for k, v in env_options.items() if k != "randomization"}
+    rows = []
+    for family, level, label, kwargs in tqdm(cells, desc="robustness", unit="cell", disable=not progress):
+        env_kwargs = {k: v for k, v in kwargs.items() if k in ENV_ARGUMENTS}
+        options = {k: v for k, v in kwargs.items() if k not in ENV_ARGUMENTS}
+        env = ProstheticGraspEnv(**base, **env_kwargs, randomization=DomainRandomization(**options))
+        for name, make_policy in policies.items():
+            summary = run_episodes(env, make_policy(env.action_space.shape[0]), episodes, seed, progress=False)
+            rows.append({"family": family, "level": level, "label": label, "policy": name,
+                         "success_rate": summary.success_rate, "mean_return": summary.mean_return,
+                         "episodes": episodes})  # fmt: skip
+        env.close()
+    return rows
+
+
+def robustness_table(rows: Sequence[dict[str, Any]]) -> str:
+    """A Markdown table: one row per family and level, one column per policy."""
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    cells: dict[tuple[str, int], dict[str, Any]] = {}
+    for r in rows:
+        cells.setdefault((r["family"], r["level"]), {"label": r["label"]})[r["policy"]] = r["success_rate"]
+    lines = ["| family | level | " + " | ".join(f"{p} success" for p in policies) + " |",
+             "|---|---|" + "---|" * len(policies)]  # fmt: skip
+    for (family, _level), cell in cells.items():
+        lines.append(f"| {family} | {cell['label']} | " + " | ".join(f"{cell[p]:.0%}" for p in policies) + " |")
+    return "\n".join(lines)
+
+
+def robustness_png(rows: Sequence[dict[str, Any]], path: Path, title: str = "") -> None:
+    """Small multiples: success against level for each family, one line per policy."""
+    nominal = {r["policy"]: r["success_rate"] for r in rows if r["family"] == "nominal"}
+    families = [f for f in dict.fromkeys(r["family"] for r in rows) if f != "nominal"]
+    policies = list(nominal)
+    cols = 4
+    n_rows = max(1, math.ceil(len(families) / cols))
+    fig, axes = plt.subplots(n_rows, cols, figsize=(3.0 * cols, 2.3 * n_rows), squeeze=False, sharey=True)
+    for ax, family in zip(axes.flat, families):
+        chosen = [r for r in rows if r["family"] == family]
+        labels = ["paper"] + [r["label"] for r in chosen if r["policy"] == policies[0]]
+        for style, p in zip(("-o", "--s", ":^"), policies):
+            ys = [nominal[p]] + [r["success_rate"] for r in chosen if r["policy"] == p]
+            ax.plot(range(len(ys)), [100 * y for y in ys], style, ms=4, label=p)
+        ax.set_xticks(range(len(labels)), labels, fontsize=6, rotation=20)
+        ax.set_title(family, fontsize=9)
+        ax.set_ylim(-5, 105)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(families) :]:
+        ax.axis("off")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("success (%)", fontsize=8)
+    axes.flat[0].legend(fontsize=7, loc="lower left")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    save_figure(fig, path)
