@@ -30,10 +30,16 @@ def main() -> int:
     torch.set_num_threads(1)
     policy = TrainedPolicy.from_file(Path(args.run) / "best_policy.pt")
     with tempfile.TemporaryDirectory() as tmp:
-        controller = GraspController(export_policy(policy, "onnx", Path(tmp) / "p.onnx"))
+        path = export_policy(policy, "onnx", Path(tmp) / "p.onnx")
+        controller = GraspController(path)
+        numpy_controller = GraspController(path, backend="numpy")
         rng = np.random.default_rng(0)
         inputs = rng.normal(size=(256, policy.n_obs))
-        impls = {"runtime GraspController (ONNX Runtime)": controller, "PyTorch TrainedPolicy": policy}
+        impls = {
+            "GraspController, ONNX Runtime": controller,
+            "GraspController, NumPy": numpy_controller,
+            "PyTorch TrainedPolicy": policy,
+        }
         times = {name: [] for name in impls}
         per_round = args.calls // args.rounds
         for f in impls.values():  # warm up

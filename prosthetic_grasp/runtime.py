@@ -1,6 +1,7 @@
 """Run an exported grasp policy on a controller: one measurement vector in, one finger command out.
 
-Imports NumPy and ONNX Runtime only, never PyTorch. Make the file with
+Imports NumPy and ONNX Runtime (or, with `backend="numpy"`, NumPy and the `onnx` reader) only, never
+PyTorch. Make the file with
 `prosthetic-grasp export RUN_DIR --format onnx --out policy.onnx`; it holds the observation normalization
 and the action clipping, so the controller feeds raw measurements (the environment's observation vector
 of the run's observation set) and gets commands in [-1, 1].
@@ -22,15 +23,22 @@ OUTPUT_NAME: str = "command"
 METADATA_KEY: str = "prosthetic_grasp"  # JSON: n_obs, n_act, obs_set, action_mode, source run
 
 
+BACKENDS: tuple[str, ...] = ("onnxruntime", "numpy")
+
+
 class GraspController:
-    """A policy exported to ONNX, run by ONNX Runtime on one CPU thread.
+    """A policy exported to ONNX, run on one CPU thread.
 
     Args:
         path: an .onnx file written by `prosthetic-grasp export`.
+        backend: "onnxruntime" runs the graph; "numpy" reads its weights and runs the same layers in NumPy
+            (no ONNX Runtime needed, fewer microseconds per call).
         threads: ONNX Runtime intra-op threads (1 is fastest for one small vector).
     """
 
-    def __init__(self, path: str | Path, threads: int = 1) -> None:
+    def __init__(self, path: str | Path, backend: str = "onnxruntime", threads: int = 1) -> None:
+        if backend not in BACKENDS:
+            raise ValueError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
         path = Path(path)
         if path.suffix != ".onnx":
             raise ValueError(
@@ -39,6 +47,18 @@ class GraspController:
             )
         if not path.is_file():
             raise FileNotFoundError(f"{path}: no such policy file; write it with 'prosthetic-grasp export'")
+        self.backend = backend
+        raw = self._load_numpy(path) if backend == "numpy" else self._load_onnxruntime(path, threads)
+        if raw is None:
+            raise ValueError(f"{path}: not written by 'prosthetic-grasp export' (no {METADATA_KEY} metadata)")
+        self.metadata: dict = json.loads(raw)
+        self.n_obs: int = int(self.metadata["n_obs"])
+        self.n_act: int = int(self.metadata["n_act"])
+        self.obs_set: str = self.metadata["obs_set"]
+        self._input = np.empty((1, self.n_obs), dtype=np.float64)
+        self._feed = {INPUT_NAME: self._input}
+
+    def _load_onnxruntime(self, path: Path, threads: int) -> str | None:
         try:
             import onnxruntime as ort
         except ImportError:
@@ -48,15 +68,37 @@ class GraspController:
         options.inter_op_num_threads = 1
         options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
         self._session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
-        raw = self._session.get_modelmeta().custom_metadata_map.get(METADATA_KEY)
+        return self._session.get_modelmeta().custom_metadata_map.get(METADATA_KEY)
+
+    def _load_numpy(self, path: Path) -> str | None:
+        try:
+            import onnx
+            from onnx import numpy_helper
+        except ImportError:
+            raise ImportError(
+                "backend='numpy' reads the file with onnx: pip install 'prosthetic-grasp[deploy]'"
+            ) from None
+        model = onnx.load(str(path))
+        raw = next((p.value for p in model.metadata_props if p.key == METADATA_KEY), None)
         if raw is None:
-            raise ValueError(f"{path}: not written by 'prosthetic-grasp export' (no {METADATA_KEY} metadata)")
-        self.metadata: dict = json.loads(raw)
-        self.n_obs: int = int(self.metadata["n_obs"])
-        self.n_act: int = int(self.metadata["n_act"])
-        self.obs_set: str = self.metadata["obs_set"]
-        self._input = np.empty((1, self.n_obs), dtype=np.float64)
-        self._feed = {INPUT_NAME: self._input}
+            return None
+        meta = json.loads(raw)
+        w = {i.name: numpy_helper.to_array(i) for i in model.graph.initializer}
+        self._mean, self._inv_std = w["obs_mean"].astype(np.float64), w["obs_inv_std"].astype(np.float64)
+        self._clip = float(meta["obs_clip"])
+        self._layers = []
+        for k in range(int(meta["layers"]) + 1):
+            weight, bias = w[f"trunk.{2 * k}.weight"], w[f"trunk.{2 * k}.bias"]
+            self._layers.append((weight.T.astype(np.float32).copy(), bias.astype(np.float32)))
+        return raw
+
+    def _run_numpy(self, x: np.ndarray) -> np.ndarray:
+        h = np.clip((x - self._mean) * self._inv_std, -self._clip, self._clip).astype(np.float32)
+        *hidden, (w_out, b_out) = self._layers
+        for w, b in hidden:
+            h = np.maximum(h @ w + b, 0.0)
+        out = h @ w_out[:, : self.n_act] + b_out[: self.n_act]
+        return np.clip(np.tanh(out), -1.0, 1.0)
 
     def __call__(self, measurement: np.ndarray) -> np.ndarray:
         """The command (n_act,) in [-1, 1] for one measurement (n_obs,); ValueError on a wrong size or NaN."""
@@ -70,4 +112,6 @@ class GraspController:
         if not np.isfinite(self._input).all():
             bad = np.flatnonzero(~np.isfinite(self._input[0]))
             raise ValueError(f"measurement has NaN or infinite values at index {', '.join(map(str, bad[:5]))}")
+        if self.backend == "numpy":
+            return self._run_numpy(self._input[0])
         return self._session.run(None, self._feed)[0][0]

@@ -58,6 +58,9 @@ def test_onnx_controller_matches_the_trained_policy(run_dir, tmp_path):
     assert np.ptp(reference) > 0.1  # the comparison covers varied commands, not a constant
     extreme = np.full(52, 1e6)  # normalization clips inside the graph; actions stay in [-1, 1]
     assert np.abs(controller(extreme) - policy(extreme)).max() < 1e-5 and np.abs(controller(extreme)).max() <= 1
+    numpy_controller = GraspController(path, backend="numpy")
+    assert np.abs(np.array([numpy_controller(o) for o in obs]) - reference).max() < 1e-5
+    assert np.abs(numpy_controller(extreme) - policy(extreme)).max() < 1e-5
 
 
 def test_torchscript_round_trips(run_dir, tmp_path):
@@ -90,6 +93,7 @@ def test_runtime_does_not_import_torch(run_dir, tmp_path):
     code = (
         "import sys, numpy as np; from prosthetic_grasp.runtime import GraspController; "
         f"c = GraspController({str(tmp_path / 'p.onnx')!r}); c(np.zeros(52)); "
+        f"GraspController({str(tmp_path / 'p.onnx')!r}, backend='numpy')(np.zeros(52)); "
         "assert 'torch' not in sys.modules, 'torch was imported'"
     )
     subprocess.run([sys.executable, "-c", code], check=True)

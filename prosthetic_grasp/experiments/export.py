@@ -59,8 +59,9 @@ def export_policy(policy: TrainedPolicy, fmt: str, out: str | Path, source: str 
     out.parent.mkdir(parents=True, exist_ok=True)
     module = DeployablePolicy(policy).eval()
     cfg = policy.config
-    metadata = {"n_obs": policy.n_obs, "n_act": policy.n_act, "obs_set": cfg["obs_set"],
-                "action_mode": cfg["action_mode"], "source": source, "seed": cfg.get("seed")}  # fmt: skip
+    metadata = {"n_obs": policy.n_obs, "n_act": policy.n_act, "obs_set": cfg["obs_set"], "obs_clip": module.obs_clip,
+                "layers": cfg["layers"], "action_mode": cfg["action_mode"], "source": source,
+                "seed": cfg.get("seed")}  # fmt: skip
     tmp = out.with_name(f".{out.name}.tmp")
     example = torch.zeros(1, policy.n_obs, dtype=torch.float64)
     if fmt == "onnx":
