@@ -344,7 +344,7 @@ def _robustness(args: argparse.Namespace, run_dir, policy, options: dict) -> int
     return 0
 
 
-ENGINES = ("local",)
+ENGINES = ("local", "ray")
 
 
 def _experiment_parser(sub: argparse._SubParsersAction) -> None:
@@ -354,7 +354,16 @@ def _experiment_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("name", choices=list(EXPERIMENTS), help="fig4a: RL vs RL+IL; fig4b: beta; fig4c: observation sets")
     p.add_argument("--seeds", type=_positive_int, default=5, help="seeds per setting (0, 1, ...)")
     p.add_argument("--workers", type=_positive_int, default=None, help="parallel trials (default: the cores)")
-    p.add_argument("--engine", default="local", help="local: an embedded process pool")
+    p.add_argument(
+        "--engine",
+        default="local",
+        help="local: an embedded process pool; ray: Ray Tune (pip install 'prosthetic-grasp[ray]')",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        help="with --engine ray: join this Ray cluster (HOST:PORT or auto) instead of starting one here",
+    )
     p.add_argument("--out", default=None, help="experiment directory (default runs/<name>)")
     p.add_argument("--episodes", type=_positive_int, default=None, help="budget per trial in agent episodes")
     p.add_argument("--frames", type=_positive_int, default=None, help="budget per trial in agent frames")
@@ -374,8 +383,22 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         raise UsageError(f"unknown engine {args.engine!r}; choose one of {', '.join(ENGINES)}")
     cores = sweeps.default_workers()
     workers = args.workers or cores
-    if workers > cores:
+    if args.address is not None and args.engine != "ray":
+        raise UsageError("--address needs --engine ray")
+    if workers > cores and args.address is None:
         raise UsageError(f"--workers {workers} is more than the {cores} cores this machine gives; use at most {cores}")
+    if args.engine == "ray":
+        import importlib.util
+
+        from prosthetic_grasp.experiments.ray_engine import RayEngineError, _probe
+
+        if importlib.util.find_spec("ray") is None:
+            raise UsageError("--engine ray needs Ray: pip install 'prosthetic-grasp[ray]'")
+        if args.address and args.address != "auto":
+            try:
+                _probe(args.address)
+            except RayEngineError as exc:
+                raise UsageError(str(exc)) from None
     base: dict = {}
     types = field_types()
     for item in args.set:
@@ -409,7 +432,16 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 
     finished = sum(sweeps.is_finished(out, t) for t in trials)
     bar = tqdm(total=len(trials), initial=finished, unit="trial", desc=args.name)
-    results = sweeps.run_local(out, trials, base, workers, on_done=lambda r: bar.update(1))
+    if args.engine == "ray":
+        from prosthetic_grasp.experiments.ray_engine import RayEngineError, run_ray
+
+        try:
+            results = run_ray(out, trials, base, workers, args.address, on_done=lambda r: bar.update(1))
+        except RayEngineError as exc:
+            bar.close()
+            raise UsageError(str(exc)) from None
+    else:
+        results = sweeps.run_local(out, trials, base, workers, on_done=lambda r: bar.update(1))
     bar.close()
     failed = [r for r in results if r["status"] == "failed"]
     settings = [label for label, _ in sweeps.EXPERIMENTS[args.name]]

@@ -276,7 +276,8 @@ class ProstheticGraspEnv(gym.Env):
         mujoco.mj_step(self.model, d, nstep=self._n_substeps)
         if self._divergence_warnings() != warnings_before:
             raise PhysicsDivergenceError(
-                f"MuJoCo found NaN, infinite or huge positions, velocities or accelerations near t={d.time:.3f} s"
+                "MuJoCo found NaN, infinite or huge positions, velocities or accelerations in control step"
+                f" {self._steps + 1} (t={self._steps * hc.CONTROL_TIMESTEP:.2f} s)"
                 " and reset the simulation; this episode cannot continue"
             )
         self._steps += 1

@@ -13,10 +13,10 @@ from typing import Any
 
 from tqdm import tqdm
 
-from prosthetic_grasp.env.grasp_env import MIN_JERK_ONLY, ProstheticGraspEnv
+from prosthetic_grasp.env.grasp_env import MIN_JERK_ONLY, PhysicsDivergenceError, ProstheticGraspEnv
 from prosthetic_grasp.env.randomization import DomainRandomization
 from prosthetic_grasp.experiments.plots import plt, save_figure
-from prosthetic_grasp.experiments.rollout import Policy, run_episodes
+from prosthetic_grasp.experiments.rollout import Policy, run_episode
 
 # family -> levels 1..3 as (label, randomization options or environment arguments).
 GRID: dict[str, list[tuple[str, dict[str, Any]]]] = {
@@ -78,7 +78,9 @@ def robustness_grid(
     families: Sequence[str] | None = None,
     progress: bool = True,
 ) -> list[dict[str, Any]]:
-    """Rows of (family, level, label, policy, success_rate, mean_return, episodes).
+    """Rows of (family, level, label, policy, success_rate, mean_return, episodes, diverged).
+
+    An episode whose physics diverges counts as a failure and is counted in `diverged`.
 
     Args:
         env_options: environment arguments of the run (its observation set, transport, ...).
@@ -96,10 +98,18 @@ def robustness_grid(
         options = {k: v for k, v in kwargs.items() if k not in ENV_ARGUMENTS}
         env = ProstheticGraspEnv(**base, **env_kwargs, randomization=DomainRandomization(**options))
         for name, make_policy in policies.items():
-            summary = run_episodes(env, make_policy(env.action_space.shape[0]), episodes, seed, progress=False)
+            policy = make_policy(env.action_space.shape[0])
+            records, diverged = [], 0
+            for i in range(episodes):
+                try:
+                    records.append(run_episode(env, policy, seed + i))
+                except PhysicsDivergenceError:  # counted as a failure, and reported
+                    diverged += 1
+            successes = sum(r.success for r in records)
             rows.append({"family": family, "level": level, "label": label, "policy": name,
-                         "success_rate": summary.success_rate, "mean_return": summary.mean_return,
-                         "episodes": episodes})  # fmt: skip
+                         "success_rate": successes / episodes,
+                         "mean_return": sum(r.episode_return for r in records) / episodes,
+                         "episodes": episodes, "diverged": diverged})  # fmt: skip
         env.close()
     return rows
 
@@ -109,11 +119,12 @@ def robustness_table(rows: Sequence[dict[str, Any]]) -> str:
     policies = list(dict.fromkeys(r["policy"] for r in rows))
     cells: dict[tuple[str, int], dict[str, Any]] = {}
     for r in rows:
-        cells.setdefault((r["family"], r["level"]), {"label": r["label"]})[r["policy"]] = r["success_rate"]
+        text = f"{r['success_rate']:.0%}" + (f" ({r['diverged']} diverged)" if r.get("diverged") else "")
+        cells.setdefault((r["family"], r["level"]), {"label": r["label"]})[r["policy"]] = text
     lines = ["| family | level | " + " | ".join(f"{p} success" for p in policies) + " |",
              "|---|---|" + "---|" * len(policies)]  # fmt: skip
     for (family, _level), cell in cells.items():
-        lines.append(f"| {family} | {cell['label']} | " + " | ".join(f"{cell[p]:.0%}" for p in policies) + " |")
+        lines.append(f"| {family} | {cell['label']} | " + " | ".join(cell[p] for p in policies) + " |")
     return "\n".join(lines)
 
 
