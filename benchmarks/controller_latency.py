@@ -53,6 +53,10 @@ def main() -> int:
                     t0 = time.perf_counter_ns()
                     f(x)
                     out.append(time.perf_counter_ns() - t0)
+        reference = np.array([policy(x) for x in inputs])
+        for name in ("GraspController, ONNX Runtime", "GraspController, NumPy"):
+            worst = np.abs(np.array([impls[name](x) for x in inputs]) - reference).max()
+            print(f"{name}: largest difference from the PyTorch policy over {len(inputs)} inputs {worst:.1e}")
     print(f"single-measurement latency, {args.calls} calls each, one thread ({policy.n_obs} inputs, "
           f"{policy.config['layers']} x {policy.config['hidden']} units)")  # fmt: skip
     for name, t in times.items():

@@ -132,3 +132,20 @@ def test_reach_options_need_the_model_transport():
     env = ProstheticGraspEnv(transport="human", randomization={"tremor_amplitude": (0.005, 0.005)})
     env.reset(seed=0)
     assert env.world["tremor_amplitude"]["amplitude"] == 0.005
+
+
+@pytest.mark.parametrize(
+    "value,needle",
+    [
+        ('{"object_mass": [-1, 1]}', "object_mass=(-1, 1) must lie within"),
+        ('{"object_friction": [0.9, 0.2]}', "low 0.9 > high 0.2"),
+        ("stormy", "neither a preset (moderate) nor a JSON object"),
+    ],
+)
+def test_train_refuses_a_bad_randomization_in_one_line(tmp_path, capsys, value, needle):
+    from prosthetic_grasp.cli import main
+
+    assert main(["train", "--randomization", value, "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert needle in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "run").exists()
