@@ -308,6 +308,31 @@ class ProstheticGraspEnv(gym.Env):
         )
         # Symmetric about its axis except a box, which is turned to face the hand (identity for the paper).
         facing = quat.copy() if world["object_shapes"] == "box" else np.array([1.0, 0.0, 0.0, 0.0])
+        start, quat = self._make_transport(world, start, grasp, quat)
+        d.qpos[self._hand_qadr : self._hand_qadr + 3] = start
+        d.qpos[self._hand_qadr + 3 : self._hand_qadr + 7] = quat
+        d.mocap_pos[self._mocap_id] = start
+        d.mocap_quat[self._mocap_id] = quat
+        d.qpos[self._obj_qadr : self._obj_qadr + 3] = (0.0, 0.0, self._rest_height)
+        d.qpos[self._obj_qadr + 3 : self._obj_qadr + 7] = facing
+        self._set_hand_closure(hc.INITIAL_CLOSURE)
+        d.ctrl[self._thumb_rot_act] = hc.THUMB_ROTATION_OPPOSED
+        mujoco.mj_forward(m, d)
+        self._steps = 0
+        self._episode_return = 0.0
+        self._initial_distance_xy = float(np.linalg.norm(self._r_rel()[:2]))
+        noisy = world["obs_noise"] is not None or world["obs_delay"] is not None
+        self._sensed = deque(maxlen=(world["obs_delay"] or 0) + 1) if noisy else None
+        obs, info = self._observe(d.qpos[self._obj_qadr + 2] - self._rest_height)
+        info["world"] = {k: v for k, v in world.items() if v is not None}
+        if self.current_reach is not None:
+            info["reach"] = self.current_reach.name
+        return obs, info
+
+    def _make_transport(
+        self, world: dict[str, Any], start: np.ndarray, grasp: np.ndarray, quat: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The human's path for this episode (a recorded reach or the model, then perturbed); its start pose."""
         if self.reaches:
             self.current_reach = self.reaches[int(self.np_random.integers(len(self.reaches)))]
             offset = self.np_random.uniform(-self.plane_offset, self.plane_offset, size=2)
@@ -332,25 +357,7 @@ class ProstheticGraspEnv(gym.Env):
             offsets = tremor_offsets(len(self.transport.positions), hc.CONTROL_TIMESTEP, **tremor)
             self.transport.positions = self.transport.positions + offsets
             start = self.transport.positions[0]
-        d.qpos[self._hand_qadr : self._hand_qadr + 3] = start
-        d.qpos[self._hand_qadr + 3 : self._hand_qadr + 7] = quat
-        d.mocap_pos[self._mocap_id] = start
-        d.mocap_quat[self._mocap_id] = quat
-        d.qpos[self._obj_qadr : self._obj_qadr + 3] = (0.0, 0.0, self._rest_height)
-        d.qpos[self._obj_qadr + 3 : self._obj_qadr + 7] = facing
-        self._set_hand_closure(hc.INITIAL_CLOSURE)
-        d.ctrl[self._thumb_rot_act] = hc.THUMB_ROTATION_OPPOSED
-        mujoco.mj_forward(m, d)
-        self._steps = 0
-        self._episode_return = 0.0
-        self._initial_distance_xy = float(np.linalg.norm(self._r_rel()[:2]))
-        noisy = world["obs_noise"] is not None or world["obs_delay"] is not None
-        self._sensed = deque(maxlen=(world["obs_delay"] or 0) + 1) if noisy else None
-        obs, info = self._observe(d.qpos[self._obj_qadr + 2] - self._rest_height)
-        info["world"] = {k: v for k, v in world.items() if v is not None}
-        if self.current_reach is not None:
-            info["reach"] = self.current_reach.name
-        return obs, info
+        return start, quat
 
     def _reward(self, lift: float) -> float:
         return 1.0 if lift >= self.lift_threshold else 0.0

@@ -254,7 +254,9 @@ def validate(c: TrainConfig) -> None:
         value = getattr(c, name)
         if not isinstance(value, int) or value <= 0:
             raise bad(name, "must be a whole number > 0")
-    for name in ("expert_steps", "gradient_steps", "learning_starts", "test_episodes"):
+    if not isinstance(c.gradient_steps, int) or c.gradient_steps < 1:
+        raise bad("gradient_steps", "the update ratio must be a whole number >= 1 (0 would never learn)")
+    for name in ("expert_steps", "learning_starts", "test_episodes"):
         value = getattr(c, name)
         if not isinstance(value, int) or value < 0:
             raise bad(name, "must be a whole number >= 0")
