@@ -46,3 +46,37 @@ def test_bad_sweep_input_is_refused_before_any_trial(tmp_path, capsys):
     assert main(["experiment", "fig4a", "--set", "nonsense=1", "--out", str(out)]) == 2
     assert main(["experiment", "fig4b", "--set", "beta=0.5", "--out", str(out)]) == 2  # fig4b varies beta
     assert not out.exists()
+
+
+def test_sweep_killed_with_sigkill_resumes_from_checkpoints_and_skips_finished(tmp_path):
+    """SIGKILL the whole sweep (workers too) mid-run; the same command then resumes each unfinished trial."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "fig4a"
+    cmd = [sys.executable, "-m", "prosthetic_grasp.cli", "experiment", "fig4a", "--seeds", "1", "--workers", "2",
+           "--frames", "1200", "--out", str(out), *TINY_SET, "--set=checkpoint_every_epochs=1"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 300
+    checkpoints = []
+    while time.time() < deadline and not checkpoints:
+        time.sleep(0.5)
+        checkpoints = list(out.glob("trials/*/checkpoints/ckpt_*.json"))
+    assert checkpoints, "no checkpoint was written in time"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    saved = {}
+    for trial in make_trials("fig4a", 1):
+        metrics = trial_dir(out, trial) / "metrics.csv"
+        saved[trial.name] = metrics.read_text().splitlines()[:2] if metrics.exists() else []
+    assert main(["experiment", "fig4a", "--seeds", "1", "--workers", "2", "--frames", "1200", "--out", str(out),
+                 *TINY_SET, "--set=checkpoint_every_epochs=1"]) == 0  # fmt: skip
+    for trial in make_trials("fig4a", 1):
+        rows = (trial_dir(out, trial) / "metrics.csv").read_text().splitlines()
+        assert rows[-1].split(",")[1] == "1200"  # reached its budget
+        if len(saved[trial.name]) == 2:  # it had tested once: resumed, so that row (with its wall time) is kept
+            assert rows[:2] == saved[trial.name]
+    assert not list(out.glob("trials/*/checkpoints/*.tmp*"))
