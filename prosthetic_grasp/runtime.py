@@ -14,6 +14,7 @@ of the run's observation set) and gets commands in [-1, 1].
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -56,7 +57,12 @@ class GraspController:
         self.n_act: int = int(self.metadata["n_act"])
         self.obs_set: str = self.metadata["obs_set"]
         self._input = np.empty((1, self.n_obs), dtype=np.float64)
-        self._feed = {INPUT_NAME: self._input}
+        self._output = np.empty((1, self.n_act), dtype=np.float32)
+        if backend == "onnxruntime":  # bound once to these arrays: a call copies nothing and allocates nothing
+            self._binding = self._session.io_binding()
+            self._binding.bind_cpu_input(INPUT_NAME, self._input)
+            self._binding.bind_output(OUTPUT_NAME, "cpu", 0, np.float32, list(self._output.shape),
+                                      self._output.ctypes.data)  # fmt: skip
 
     def _load_onnxruntime(self, path: Path, threads: int) -> str | None:
         try:
@@ -102,16 +108,17 @@ class GraspController:
 
     def __call__(self, measurement: np.ndarray) -> np.ndarray:
         """The command (n_act,) in [-1, 1] for one measurement (n_obs,); ValueError on a wrong size or NaN."""
-        m = np.asarray(measurement)
-        if m.shape != (self.n_obs,):
+        if np.shape(measurement) != (self.n_obs,):
             raise ValueError(
                 f"measurement must be a vector of {self.n_obs} values (observation set {self.obs_set}), "
-                f"got shape {m.shape}"
+                f"got shape {np.shape(measurement)}"
             )
-        self._input[0] = m
-        if not np.isfinite(self._input).all():
-            bad = np.flatnonzero(~np.isfinite(self._input[0]))
+        x = self._input
+        x[0] = measurement
+        if not math.isfinite(x.sum()):  # NaN or inf anywhere makes the sum non-finite
+            bad = np.flatnonzero(~np.isfinite(x[0]))
             raise ValueError(f"measurement has NaN or infinite values at index {', '.join(map(str, bad[:5]))}")
         if self.backend == "numpy":
-            return self._run_numpy(self._input[0])
-        return self._session.run(None, self._feed)[0][0]
+            return self._run_numpy(x[0])
+        self._session.run_with_iobinding(self._binding)
+        return self._output[0].copy()
