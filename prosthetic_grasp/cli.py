@@ -51,11 +51,11 @@ def _add_transport_flags(p: argparse.ArgumentParser, note: str) -> None:
 
 def _env_options(args: argparse.Namespace, base: dict) -> dict:
     """Environment options: `base` (a run's config, or defaults) with the transport flags given on top."""
-    from prosthetic_grasp.experiments.config import env_options
+    from prosthetic_grasp.experiments.config import TRANSPORT_FIELDS, env_options
 
     options = env_options(base)
     given = {}
-    for name in ("transport", "reaches", "subjects", "start_styles", "reach_ids", "time_stretch", "plane_offset"):
+    for name in TRANSPORT_FIELDS:
         value = getattr(args, name, None)
         if value is not None:
             given[name] = options[name] = (value or None) if isinstance(value, str) else value
@@ -333,7 +333,7 @@ def _robustness(args: argparse.Namespace, run_dir, policy, options: dict) -> int
         raise UsageError(str(exc)) from None
     _make_env(options).close()  # a bad option fails here, before any episode
     policies = {"trained": lambda n: policy, "expert": lambda n: ScriptedExpert(n_actions=n)}
-    rows = robustness_grid(options | {"randomization": None}, policies, args.episodes or 30, args.seed, families)
+    rows = robustness_grid(options, policies, args.episodes or 30, args.seed, families)
     atomic_write_text(run_dir / "robustness.json", json.dumps(rows, indent=1))
     robustness_png(rows, run_dir / "robustness.png", title=f"{run_dir.name}: success under perturbations")
     if args.json:

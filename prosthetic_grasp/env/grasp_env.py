@@ -21,7 +21,7 @@ from prosthetic_grasp.env.randomization import (
     apply_object,
     option_streams,
 )
-from prosthetic_grasp.env.reach_replay import DEFAULT_TIME_STRETCH, HumanReachTransport
+from prosthetic_grasp.env.reach_replay import DEFAULT_TIME_STRETCH, HumanReachTransport, yaw_quat
 from prosthetic_grasp.env.transport import (
     DELTA_FRACTION,
     MinimumJerkTransport,
@@ -303,12 +303,12 @@ class ProstheticGraspEnv(gym.Env):
         self._rest_height = placed.rest_height
         apply_actuator_strength(m, self._act_slice, self._act_gain, self._act_force, world["actuator_strength"])
         mujoco.mj_resetData(m, d)
-        start, grasp, quat = self._sample_reach(
-            placed.reach_radius - hc.OBJECT_RADIUS, world["lateral_offset"] or 0.0, placed.height
+        start, grasp, yaw = self._sample_reach(
+            placed.radius - hc.OBJECT_RADIUS, world["lateral_offset"] or 0.0, placed.height
         )
         # Symmetric about its axis except a box, which is turned to face the hand (identity for the paper).
-        facing = quat.copy() if world["object_shapes"] == "box" else np.array([1.0, 0.0, 0.0, 0.0])
-        start, quat = self._make_transport(world, start, grasp, quat)
+        facing = yaw_quat(yaw) if world["object_shapes"] == "box" else np.array([1.0, 0.0, 0.0, 0.0])
+        start, quat = self._make_transport(world, start, grasp, yaw)
         d.qpos[self._hand_qadr : self._hand_qadr + 3] = start
         d.qpos[self._hand_qadr + 3 : self._hand_qadr + 7] = quat
         d.mocap_pos[self._mocap_id] = start
@@ -330,14 +330,14 @@ class ProstheticGraspEnv(gym.Env):
         return obs, info
 
     def _make_transport(
-        self, world: dict[str, Any], start: np.ndarray, grasp: np.ndarray, quat: np.ndarray
+        self, world: dict[str, Any], start: np.ndarray, grasp: np.ndarray, yaw: float
     ) -> tuple[np.ndarray, np.ndarray]:
         """The human's path for this episode (a recorded reach or the model, then perturbed); its start pose."""
+        quat = yaw_quat(yaw)
         if self.reaches:
             self.current_reach = self.reaches[int(self.np_random.integers(len(self.reaches)))]
             offset = self.np_random.uniform(-self.plane_offset, self.plane_offset, size=2)
-            heading = math.atan2(quat[3], quat[0]) * 2.0
-            self.transport = self._replay(self.current_reach, grasp + np.array([*offset, 0.0]), heading)
+            self.transport = self._replay(self.current_reach, grasp + np.array([*offset, 0.0]), yaw)
             start, quat = self.transport.position, self.transport.quat
             self.episode_steps = self.transport.n_steps
         else:
@@ -371,8 +371,8 @@ class ProstheticGraspEnv(gym.Env):
 
     def _sample_reach(
         self, clearance: float = 0.0, sideways: float = 0.0, object_height: float = 2 * hc.OBJECT_HALF_HEIGHT
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Start, grasp point and hand orientation. `clearance` (m) moves both back (a wider object),
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """Start, grasp point and hand yaw (rad). `clearance` (m) moves both back (a wider object),
         `sideways` (m) shifts the start only; the grasp height scales with the object's height."""
         rng = self.np_random
         r = rng.uniform(*self.start_radius)
@@ -390,8 +390,7 @@ class ProstheticGraspEnv(gym.Env):
         grasp[2] = grasp_z
         start = -(r + clearance) * forward + side + sideways * lateral
         start[2] = self.start_height
-        quat = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
-        return start, grasp, quat
+        return start, grasp, yaw
 
     def _replay(self, reach: HumanReach, grasp_point: np.ndarray, heading: float) -> HumanReachTransport:
         return HumanReachTransport(reach, grasp_point, heading, hc.CONTROL_TIMESTEP, self.time_stretch)

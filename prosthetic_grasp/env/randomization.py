@@ -9,7 +9,7 @@ from its own random stream, seeded by `reset(seed=...)`, so turning one on chang
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 from typing import Any
 
 import mujoco
@@ -24,8 +24,6 @@ DEFAULT_OBJECT: dict[str, Any] = {
     "shape": "cylinder",
     "radius": hc.OBJECT_RADIUS,  # (m) cylinder/capsule/sphere radius, box half width
     "height": 2 * hc.OBJECT_HALF_HEIGHT,  # (m) full height (a sphere's is its diameter)
-    "mass": None,  # (kg) None: from the scene's density
-    "friction": None,  # sliding friction coefficient; None: the scene's
 }
 
 # Limits that keep the world physical and graspable by this hand (checked when options are made).
@@ -128,9 +126,6 @@ class DomainRandomization:
     def enabled(self) -> tuple[str, ...]:
         """Names of the options that are on."""
         return tuple(f.name for f in fields(self) if getattr(self, f.name) is not None)
-
-    def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
 
     @classmethod
     def parse(cls, text: str) -> DomainRandomization:
@@ -254,8 +249,8 @@ class PlacedObject:
 
     rest_height: float
     """centre height standing on the table (m)"""
-    reach_radius: float
-    """distance of its surface from its axis towards the hand (m)"""
+    radius: float
+    """distance of its surface from its axis towards the hand (m; a box faces the hand, see the environment)"""
     height: float
     """overall height (m)"""
 
@@ -267,7 +262,6 @@ def apply_object(model: mujoco.MjModel, geom: int, body: int, defaults: ObjectDe
     height = sample["object_height"] or DEFAULT_OBJECT["height"]
     if shape == "sphere":
         height = 2 * radius
-    reach_radius = radius  # a box is turned to face the hand (the environment sets its yaw)
     changed = shape != "cylinder" or radius != DEFAULT_OBJECT["radius"] or height != DEFAULT_OBJECT["height"]
     if not changed and sample["object_mass"] is None and sample["object_friction"] is None:
         _restore_object(model, geom, body, defaults)
@@ -286,7 +280,7 @@ def apply_object(model: mujoco.MjModel, geom: int, body: int, defaults: ObjectDe
     if sample["object_friction"] is not None:
         friction[0] = sample["object_friction"]
     model.geom_friction[geom] = friction
-    return PlacedObject(rest, reach_radius, height)
+    return PlacedObject(rest, radius, height)
 
 
 def _restore_object(model: mujoco.MjModel, geom: int, body: int, d: ObjectDefaults) -> None:

@@ -107,14 +107,12 @@ class HumanReachTransport(PathTransport):
         t_reached = (reach.phases["reached"] - reach.t[0]) * time_stretch
         n_moving = int(math.floor(t[-1] / dt + 1e-9)) + 1
         n_hold = int(round(HOLD_TIME / dt))
-        grid = np.arange(n_moving) * dt
-        positions = interpolate_positions(t, reach.x, grid)
-        quats = interpolate_quats(t, reach.q, grid)
-        at_reached = np.array([t_reached])
-        x_reached = interpolate_positions(t, reach.x, at_reached)[0]
-        q_reached = interpolate_quats(t, reach.q, at_reached)[0]
-
-        before = interpolate_positions(t, reach.x, at_reached - APPROACH_WINDOW * time_stretch)[0]
+        # The control-step grid, then `reached` and the start of the final approach, in one interpolation.
+        at = np.concatenate([np.arange(n_moving) * dt, [t_reached, t_reached - APPROACH_WINDOW * time_stretch]])
+        positions = interpolate_positions(t, reach.x, at)
+        quats = interpolate_quats(t, reach.q, at[:-1])
+        positions, (x_reached, before) = positions[:n_moving], positions[n_moving:]
+        quats, q_reached = quats[:n_moving], quats[n_moving]
         approach = x_reached[:2] - before[:2]
         if np.hypot(*approach) < 0.01:  # almost still at the end: use the whole approach
             approach = x_reached[:2] - reach.x[0, :2]
@@ -126,7 +124,6 @@ class HumanReachTransport(PathTransport):
         )
         """where the palm centre is at the recording's `reached` time (m)"""
         positions = (positions - x_reached) @ rot.T + self.grasp_point
-        self.raised_steps = int(np.count_nonzero(positions[:, 2] < MIN_PALM_HEIGHT))
         positions[:, 2] = np.maximum(positions[:, 2], MIN_PALM_HEIGHT)
 
         # Relative rotation since `reached`, expressed in the turned frame, applied to the grasp pose.

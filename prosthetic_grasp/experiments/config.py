@@ -112,11 +112,12 @@ class TrainConfig:
         return dataclasses.asdict(self)
 
 
-ENV_FIELDS: tuple[str, ...] = (
-    "obs_set", "action_mode", "transport", "reaches", "subjects", "start_styles", "reach_ids", "time_stretch",
-    "plane_offset", "randomization",
+TRANSPORT_FIELDS: tuple[str, ...] = (
+    "transport", "reaches", "subjects", "start_styles", "reach_ids", "time_stretch", "plane_offset",
 )  # fmt: skip
-"""The config fields that choose the environment (evaluate may override the transport ones)."""
+"""The config fields that choose how the human carries the hand (evaluate and rollout may override them)."""
+ENV_FIELDS: tuple[str, ...] = ("obs_set", "action_mode", *TRANSPORT_FIELDS, "randomization")
+"""The config fields that choose the environment."""
 
 
 def env_options(config: dict[str, Any]) -> dict[str, Any]:
