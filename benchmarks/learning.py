@@ -4,8 +4,10 @@ Each (setting, seed) is one `prosthetic-grasp train` run directory under --out; 
 resumed, a finished one is only read, so the benchmark can be stopped and started again. Settings:
   paper       the paper preset (Table II, beta 0.3)
   rl-only     the same with beta 0 (no expert buffer)
+  fast        the fast preset; fast-no-* and fast-utd2 / fast-bf16 are its ablations
 
     python benchmarks/learning.py --settings paper rl-only --seeds 0 1 2 --episodes 500 --workers 2
+    python benchmarks/learning.py --settings fast --seeds 0 1 2 3 4 --workers 2
 """
 
 from __future__ import annotations
@@ -27,10 +29,19 @@ SETTINGS = {
     "paper": ["--preset", "paper"],
     "rl-only": ["--preset", "paper", "--beta", "0"],
     "twin-alpha": ["--preset", "paper", "--twin-q", "--learn-alpha", "--reward-scale", "1"],
+    "fast": ["--preset", "fast"],
+    # Ablations of the fast preset: one part removed, or one added.
+    "fast-no-bc": ["--preset", "fast", "--bc-weight", "0"],
+    "fast-no-starts": ["--preset", "fast", "--expert-starts", "0"],
+    "fast-no-layernorm": ["--preset", "fast", "--critic-layer-norm", "false"],
+    "fast-no-twin-alpha": ["--preset", "fast", "--twin-q", "false", "--learn-alpha", "false"],
+    "fast-utd2": ["--preset", "fast", "--gradient-steps", "2"],
+    "fast-bf16": ["--preset", "fast", "--bf16"],
+    "paper-tested-often": ["--preset", "paper", "--episodes", "200", "--test-every-epochs", "2"],
 }
 
 
-def run_one(setting: str, seed: int, episodes: int, out: Path) -> Path:
+def run_one(setting: str, seed: int, episodes: int | None, out: Path) -> Path:
     run_dir = out / f"{setting}-seed{seed}"
     if (run_dir / "policy.pt").exists():
         return run_dir
@@ -38,25 +49,30 @@ def run_one(setting: str, seed: int, episodes: int, out: Path) -> Path:
     if (run_dir / "config.json").exists():
         cmd = [*cli, "--resume", str(run_dir)]
     else:
-        cmd = [*cli, *SETTINGS[setting], "--seed", str(seed), "--episodes", str(episodes), "--out", str(run_dir)]
+        budget = ["--episodes", str(episodes)] if episodes else []
+        cmd = [*cli, *SETTINGS[setting], "--seed", str(seed), *budget, "--out", str(run_dir)]
     subprocess.run(cmd, check=True)
     return run_dir
 
 
 def summarize(run_dir: Path, target_return: float = 40.0, target_success: float = 0.95) -> dict:
+    """First test reaching 95 % success (the issue's target), and the first also reaching return 40."""
     rows = list(csv.DictReader((run_dir / "metrics.csv").open()))
-    hit = next((r for r in rows if float(r["test_return"]) >= target_return
-                and float(r["test_success"]) >= target_success), None)  # fmt: skip
+    hit = next((r for r in rows if float(r["test_success"]) >= target_success), None)
+    strict = next((r for r in rows if float(r["test_return"]) >= target_return
+                   and float(r["test_success"]) >= target_success), None)  # fmt: skip
     last = rows[-1]
     return {
         "run": run_dir.name,
         "episodes_to_target": int(hit["agent_episodes"]) if hit else None,
-        "minutes_to_target": round(float(hit["wall_time_s"]) / 60, 1) if hit else None,
+        "frames_to_target": int(hit["frames"]) if hit else None,
+        "minutes_to_target": round(float(hit["wall_time_s"]) / 60, 2) if hit else None,
+        "episodes_to_return_40": int(strict["agent_episodes"]) if strict else None,
         "max_test_return": max(float(r["test_return"]) for r in rows),
         "final_test_return": float(last["test_return"]),
         "final_test_success": float(last["test_success"]),
         "episodes": int(last["agent_episodes"]),
-        "minutes": round(float(last["wall_time_s"]) / 60, 1),
+        "minutes": round(float(last["wall_time_s"]) / 60, 2),
     }
 
 
@@ -71,7 +87,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--settings", nargs="+", default=["paper", "rl-only"], choices=list(SETTINGS))
     p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
-    p.add_argument("--episodes", type=int, default=500)
+    p.add_argument("--episodes", type=int, default=None, help="budget per run (default: the preset's)")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--eval-episodes", type=int, default=100)
     p.add_argument("--out", type=Path, default=Path("runs/benchmark-learning"))
@@ -91,10 +107,11 @@ def main() -> None:
         eps = [r["episodes_to_target"] for r in results if r["setting"] == setting]
         reached = [e for e in eps if e is not None]
         mins = [r["minutes_to_target"] for r in results if r["setting"] == setting and r["minutes_to_target"]]
-        print(f"{setting}: reached return >= 40 and success >= 95 % on {len(reached)}/{len(eps)} seeds; "
+        print(f"{setting}: reached test success >= 95 % on {len(reached)}/{len(eps)} seeds; "
               f"episodes to target median {np.median(reached) if reached else float('nan'):.0f} "
               f"(range {min(reached, default=0)}-{max(reached, default=0)}); "
-              f"minutes median {np.median(mins) if mins else float('nan'):.1f}")  # fmt: skip
+              f"minutes median {np.median(mins) if mins else float('nan'):.2f} "
+              f"(range {min(mins, default=0):.2f}-{max(mins, default=0):.2f})")  # fmt: skip
     (args.out / f"summary-{'-'.join(args.settings)}.json").write_text(json.dumps(results, indent=1))
 
 

@@ -5,7 +5,9 @@ frame after 1000 frames, lr 3e-4, gamma 0.99, tau 0.01, one CPU thread. SB3 has 
 users do, the expert's transitions go into its replay buffer: one expert step per agent step, added with
 `replay_buffer.add`. Reports agent frames per second of each, side by side in one run.
 
-    python benchmarks/train_vs_sb3.py [--frames 4000] [--fused]
+    python benchmarks/train_vs_sb3.py [--frames 4000] [--rounds 1]
+
+Ours runs twice: with the plain autograd update (`--fused-update false`) and with the default fused update.
 """
 
 from __future__ import annotations
@@ -71,16 +73,20 @@ def sb3(frames: int) -> float:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--frames", type=int, default=4000)
-    p.add_argument("--fused", action="store_true", help="our trainer with --fused-update")
+    p.add_argument("--rounds", type=int, default=1, help="interleaved rounds; the best of each is kept")
     args = p.parse_args()
     torch.set_num_threads(1)
-    fps_sb3 = sb3(args.frames)
-    fps_ours = ours(args.frames, args.fused)
+    fps_sb3 = fps_plain = fps_fused = 0.0
+    for _ in range(args.rounds):
+        fps_sb3 = max(fps_sb3, sb3(args.frames))
+        fps_plain = max(fps_plain, ours(args.frames, fused=False))
+        fps_fused = max(fps_fused, ours(args.frames, fused=True))
     print(f"machine: {describe_machine()}, torch threads 1")
     print("command: python benchmarks/train_vs_sb3.py " + " ".join(sys.argv[1:]))
     print(f"Stable-Baselines3 SAC + expert transitions: {fps_sb3:6.1f} agent frames/s")
-    print(f"prosthetic-grasp train{' --fused-update' if args.fused else ''}: {fps_ours:6.1f} agent frames/s")
-    print(f"ratio ours/SB3: {fps_ours / fps_sb3:.2f} (target >= 3)")
+    print(f"prosthetic-grasp train --fused-update false: {fps_plain:6.1f} agent frames/s")
+    print(f"prosthetic-grasp train (fused update, the default): {fps_fused:6.1f} agent frames/s")
+    print(f"ratio ours/SB3: plain {fps_plain / fps_sb3:.2f}, fused {fps_fused / fps_sb3:.2f} (target >= 3)")
 
 
 if __name__ == "__main__":

@@ -38,7 +38,7 @@ def bare_loop(steps: int, batch: Batch) -> float:
     v, v_targ, q, pi = mlp(N_OBS, 1), mlp(N_OBS, 1), mlp(N_OBS + N_ACT, 1), mlp(N_OBS, 2 * N_ACT)
     v_targ.load_state_dict(v.state_dict())
     opts = [torch.optim.Adam(m.parameters(), lr=3e-4, fused=True) for m in (v, q, pi)]
-    s, a, r, s2, d = (torch.as_tensor(x) for x in batch)
+    s, a, r, s2, d = (torch.as_tensor(x) for x in batch[:5])
 
     def step() -> None:
         mean, log_std = pi(s).chunk(2, -1)

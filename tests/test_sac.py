@@ -40,7 +40,7 @@ def test_losses_equal_hand_computed_values(reward_scale):
     losses = sac.losses(batch)
     noise = torch.randn(4, 1, generator=torch.Generator().manual_seed(123)).numpy()  # the policy's draw
 
-    s, a, r, s2, term = batch
+    s, a, r, s2, term = batch[:5]
     mean, log_std = np.split(_np_mlp(sac.policy.trunk, s), 2, axis=1)
     log_std = np.clip(log_std, -20, 2)
     u = mean + np.exp(log_std) * noise

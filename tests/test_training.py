@@ -82,7 +82,7 @@ def test_checkpoint_holds_everything_and_a_corrupt_one_falls_back(tmp_path, caps
     for key in ("agent", "rollout_buffer", "expert_buffer", "normalizer", "rng", "python_rng", "numpy_rng",
                 "torch_rng", "streams", "counters", "versions"):  # fmt: skip
         assert key in state
-    assert {"v_opt", "q_opt", "pi_opt", "value_target"} <= set(state["agent"])
+    assert {"params", "target", "opt", "generator", "layout"} <= set(state["agent"])  # the fused update
     meta = json.loads(ckpts[0].with_suffix(".json").read_text())
     assert meta["versions"]["torch"] == torch.__version__.split("+")[0] or meta["versions"]["torch"]
     # Truncate the newest: resume reports it in one line and takes the previous one.
@@ -164,15 +164,15 @@ def test_nan_loss_stops_with_a_named_error_keeping_the_last_checkpoint(tmp_path,
     from prosthetic_grasp.agent.sac import TrainingDivergedError
 
     t = Trainer(make_config(seed=0, **TINY), tmp_path / "run")
-    original = t.agent.losses
+    original = t.agent._gradients  # the fused update (the default)
 
     def poisoned(batch):
-        out = original(batch)
+        grads, losses, alpha_grad = original(batch)
         if t.frames > 450:
-            out["loss_q"] = out["loss_q"] * float("nan")
-        return out
+            losses["loss_q"] = losses["loss_q"] * float("nan")
+        return grads, losses, alpha_grad
 
-    monkeypatch.setattr(t.agent, "losses", poisoned)
+    monkeypatch.setattr(t.agent, "_gradients", poisoned)
     with pytest.raises(TrainingDivergedError):
         t.run(progress=False)
     ckpts = list_checkpoints(tmp_path / "run")

@@ -16,6 +16,7 @@ class Batch(NamedTuple):
     reward: np.ndarray
     next_obs: np.ndarray
     terminated: np.ndarray  # 1 where the episode ended by termination (no bootstrap), 0 on truncation
+    expert: np.ndarray | None = None  # True where the sample came from the expert buffer D'
 
 
 class ReplayBuffer:
@@ -93,9 +94,8 @@ def sample_mixed(
     n_expert = expert_count(beta, batch_size)
     parts = []
     if batch_size - n_expert > 0:
-        parts.append(rollout.gather(rollout.sample_indices(batch_size - n_expert, rng)))
+        parts.append(rollout.gather(rollout.sample_indices(batch_size - n_expert, rng))[:5])
     if n_expert > 0:
-        parts.append(expert.gather(expert.sample_indices(n_expert, rng)))
-    if len(parts) == 1:
-        return parts[0]
-    return Batch(*(np.concatenate(fields) for fields in zip(*parts)))
+        parts.append(expert.gather(expert.sample_indices(n_expert, rng))[:5])
+    fields = parts[0] if len(parts) == 1 else [np.concatenate(f) for f in zip(*parts)]
+    return Batch(*fields, expert=np.arange(batch_size) >= batch_size - n_expert)

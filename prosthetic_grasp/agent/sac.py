@@ -35,6 +35,9 @@ class SACSettings:
     learn_alpha: bool = False
     target_entropy: float | None = None  # default -n_act
     initial_alpha: float = 1.0
+    critic_layer_norm: bool = False  # FusedSAC only
+    bf16: bool = False  # FusedSAC only
+    bc_weight: float = 0.0  # FusedSAC only: behaviour cloning with a Q-filter on the expert samples
 
 
 def batch_tensors(batch: Batch, reward_scale: float) -> tuple[torch.Tensor, ...]:

@@ -26,7 +26,7 @@ class TrainConfig:
     """Everything a training run needs; saved as `config.json` in the run directory."""
 
     preset: str = "paper"
-    """named starting point: paper (Table II, the paper's algorithm)"""
+    """named starting point: paper (Table II, the paper's algorithm) or fast (beyond the paper)"""
     seed: int = 0
     """seed of networks, replay sampling and environments"""
     obs_set: str = "O0"
@@ -77,8 +77,16 @@ class TrainConfig:
     """learn the entropy temperature towards target_entropy (modern SAC; off in the paper)"""
     target_entropy: float = -1.0
     """target entropy per action dimension, when learn_alpha is on"""
-    fused_update: bool = False
-    """stack the networks so each layer of all of them is one batched matmul (same maths, faster)"""
+    fused_update: bool = True
+    """stacked networks with hand-derived gradients: the same maths as the plain update, faster"""
+    critic_layer_norm: bool = False
+    """LayerNorm in the hidden layers of V and Q (as in RLPD; off in the paper)"""
+    bc_weight: float = 0.0
+    """behaviour cloning of the batch's expert samples where Q prefers the expert (Q-filter); 0 = off"""
+    expert_starts: float = 0.0
+    """probability that the expert leads an agent episode's approach (into D') before the agent takes over"""
+    bf16: bool = False
+    """bfloat16 matrix products in the hidden layers (needs a CPU with AVX512-BF16 or AMX)"""
     hidden: int = 256
     """units per hidden layer"""
     layers: int = 2
@@ -131,6 +139,18 @@ def env_options(config: dict[str, Any]) -> dict[str, Any]:
 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
+    # Beyond the paper (ablations in docs/benchmarks.md): twin critics with LayerNorm, a learned temperature,
+    # behaviour cloning with a Q-filter, half the episodes started from expert states, tests every 2 epochs.
+    "fast": dict(
+        twin_q=True,
+        learn_alpha=True,
+        critic_layer_norm=True,
+        bc_weight=1.0,
+        expert_starts=0.5,
+        episodes=100,
+        test_every_epochs=2,
+        checkpoint_every_epochs=2,
+    ),
 }
 """Overrides of the TrainConfig defaults for each named preset."""
 
@@ -172,6 +192,17 @@ def make_config(preset: str = "paper", **overrides: Any) -> TrainConfig:
     config = TrainConfig(**values)
     validate(config)
     return config
+
+
+@cache
+def bf16_supported() -> bool:
+    """Whether this CPU multiplies bfloat16 natively (the avx512_bf16 or amx_bf16 flag of /proc/cpuinfo)."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            flags = next((line for line in f if line.startswith("flags")), "").split()
+    except OSError:
+        return False
+    return "avx512_bf16" in flags or "amx_bf16" in flags
 
 
 def _check_dataset(c: TrainConfig) -> None:
@@ -261,7 +292,21 @@ def validate(c: TrainConfig) -> None:
         value = getattr(c, name)
         if not isinstance(value, int) or value < 0:
             raise bad(name, "must be a whole number >= 0")
+    if not (isinstance(c.bc_weight, int | float) and math.isfinite(c.bc_weight) and c.bc_weight >= 0):
+        raise bad("bc_weight", "must be a finite number >= 0")
+    if not (isinstance(c.expert_starts, int | float) and 0.0 <= c.expert_starts <= 1.0):
+        raise bad("expert_starts", "is a probability: must be in [0, 1]")
+    if not c.fused_update:
+        for name in ("critic_layer_norm", "bc_weight", "bf16"):
+            if getattr(c, name):
+                raise ConfigError(f"{name} needs fused_update=true (the plain update implements the paper only)")
+    if c.bc_weight > 0 and c.beta == 0:
+        raise ConfigError(f"bc_weight={c.bc_weight} clones the expert samples of a batch: it needs beta > 0")
+    if c.bf16 and not bf16_supported():
+        raise ConfigError("bf16 needs a CPU with AVX512-BF16 or AMX; this one has neither: drop --bf16")
     if c.expert_dataset:
+        if c.expert_starts > 0:
+            raise ConfigError("expert_starts runs the expert live; it cannot be used with expert_dataset")
         _check_dataset(c)
     if c.beta > 0 and c.expert_steps == 0 and not c.expert_dataset:
         raise ConfigError(f"beta={c.beta} needs expert transitions: set expert_steps >= 1 or beta=0")

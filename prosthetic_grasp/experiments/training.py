@@ -38,6 +38,7 @@ from prosthetic_grasp.experiments.trained_policy import policy_payload
 from prosthetic_grasp.expert.scripted_expert import ScriptedExpert
 
 EXPERT_SEED_OFFSET = 1_000_003  # the expert's environment draws its own reaches
+STARTS_SEED_OFFSET = 3_000_017  # the draws of expert-state starts
 TEST_SEED_OFFSET = 2_000_003  # test episodes use fresh reaches no training episode sees
 
 METRIC_FIELDS = (
@@ -57,6 +58,7 @@ def sac_settings(config: TrainConfig) -> SACSettings:
         lr=config.lr, gamma=config.gamma, tau=config.tau, reward_scale=config.reward_scale, hidden=config.hidden,
         layers=config.layers, twin_q=config.twin_q, learn_alpha=config.learn_alpha,
         target_entropy=config.target_entropy * (5 if config.action_mode == "fingers" else 1),
+        critic_layer_norm=config.critic_layer_norm, bf16=config.bf16, bc_weight=config.bc_weight,
     )  # fmt: skip
 
 
@@ -69,6 +71,7 @@ class _Stream:
     info: dict
     episodes: int = 0
     episode_return: float = 0.0
+    expert_lead: float = 0.0  # the expert acts while the normalized distance is above this (0: never)
 
 
 class Trainer:
@@ -82,6 +85,7 @@ class Trainer:
         np.random.seed(c.seed % 2**32)
         torch.manual_seed(c.seed)
         self.rng = np.random.default_rng(c.seed)
+        self.starts_rng = np.random.default_rng(c.seed + STARTS_SEED_OFFSET)
 
         agent_env = make_env(c)
         expert_env = make_env(c)
@@ -95,7 +99,7 @@ class Trainer:
         self.test_env = make_env(c)
 
         obs, info = agent_env.reset(seed=c.seed)
-        self.agent_stream = _Stream(agent_env, obs, info)
+        self.agent_stream = _Stream(agent_env, obs, info, expert_lead=self._draw_expert_lead())
         obs, info = expert_env.reset(seed=c.seed + EXPERT_SEED_OFFSET)
         self.expert_stream = _Stream(expert_env, obs, info)
         self.normalizer.update(self.agent_stream.obs)
@@ -132,17 +136,35 @@ class Trainer:
     def _policy_action(self, obs: np.ndarray) -> np.ndarray:
         return self.agent.act(self.normalizer(obs))
 
+    def _draw_expert_lead(self) -> float:
+        """For an expert-state start, the normalized distance at which the agent takes over; else 0.
+
+        Drawn uniformly between the expert's closing distance and 1, so the agent always makes the grasp.
+        """
+        if self.config.expert_starts <= 0 or self.starts_rng.random() >= self.config.expert_starts:
+            return 0.0
+        return float(self.starts_rng.uniform(self.expert.critical_distance, 1.0))
+
     def _collect(self, stream: _Stream, buffer: ReplayBuffer, expert: bool) -> None:
+        """One step of `stream`; for the agent, first the expert's lead of an expert-state start (into D')."""
+        if not expert:
+            while stream.info["normalized_distance"] > stream.expert_lead > 0:
+                self._step(stream, self.expert_buffer, self.expert(stream.obs, stream.info))
+            stream.expert_lead = 0.0
         action = self.expert(stream.obs, stream.info) if expert else self._policy_action(stream.obs)
+        self._step(stream, buffer, action)
+
+    def _step(self, stream: _Stream, buffer: ReplayBuffer, action: np.ndarray) -> None:
         next_obs, reward, terminated, truncated, info = stream.env.step(action)
         buffer.add(stream.obs, action, reward, next_obs, terminated)  # D' stores the action the expert executed
         self.normalizer.update(next_obs)
         stream.episode_return += reward
         if terminated or truncated:
             stream.episodes += 1
-            if not expert:
+            if stream is self.agent_stream:
                 self.recent_returns.append(stream.episode_return)
                 self.recent_success.append(bool(info["is_success"]))
+                stream.expert_lead = self._draw_expert_lead()
             stream.episode_return = 0.0
             next_obs, info = stream.env.reset()
             self.normalizer.update(next_obs)
@@ -283,6 +305,7 @@ class Trainer:
             "expert_buffer": self.expert_buffer.state_dict(),
             "normalizer": self.normalizer.state_dict(),
             "rng": self.rng.bit_generator.state,
+            "starts_rng": self.starts_rng.bit_generator.state,
             "python_rng": random.getstate(),
             "numpy_rng": np.random.get_state(),
             "torch_rng": torch.get_rng_state(),
@@ -301,6 +324,8 @@ class Trainer:
         self.expert_buffer.load_state_dict(state["expert_buffer"])
         self.normalizer.load_state_dict(state["normalizer"])
         self.rng.bit_generator.state = state["rng"]
+        if "starts_rng" in state:
+            self.starts_rng.bit_generator.state = state["starts_rng"]
         random.setstate(state["python_rng"])
         np.random.set_state(state["numpy_rng"])
         torch.set_rng_state(state["torch_rng"])
