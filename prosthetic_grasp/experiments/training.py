@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import pickle
 import random
 import time
@@ -114,6 +115,7 @@ class Trainer:
         self.recent_success: deque[bool] = deque(maxlen=10)
         self.last_losses: dict[str, float] = {}
         self.best_test_success = -1.0
+        self.best_test_return = -math.inf  # ties in success go to the higher return
         self.wall_time = 0.0
 
     # ------------------------------------------------------------------------------------------
@@ -270,8 +272,8 @@ class Trainer:
             self._writer.add_scalar(key, row[key], self.frames)
         self._writer.flush()
         self._write_metrics_csv()
-        if test_success > self.best_test_success:
-            self.best_test_success = test_success
+        if (test_success, test_return) > (self.best_test_success, self.best_test_return):
+            self.best_test_success, self.best_test_return = test_success, test_return
             self.save_policy(self.run_dir / "best_policy.pt")
         self._write_learning_curve()
         return row
@@ -311,7 +313,7 @@ class Trainer:
             "torch_rng": torch.get_rng_state(),
             "streams": pickle.dumps((self.agent_stream, self.expert_stream)),
             "counters": {"frames": self.frames, "tests": self.tests, "wall_time": self.wall_time,
-                         "best_test_success": self.best_test_success},
+                         "best_test_success": self.best_test_success, "best_test_return": self.best_test_return},
             "recent": (list(self.recent_returns), list(self.recent_success)),
             "last_losses": self.last_losses,
             "metrics": self.metrics,
@@ -333,6 +335,7 @@ class Trainer:
         counters = state["counters"]
         self.frames, self.tests = counters["frames"], counters["tests"]
         self.wall_time, self.best_test_success = counters["wall_time"], counters["best_test_success"]
+        self.best_test_return = counters.get("best_test_return", -math.inf)
         self.recent_returns = deque(state["recent"][0], maxlen=10)
         self.recent_success = deque(state["recent"][1], maxlen=10)
         self.last_losses = state["last_losses"]
