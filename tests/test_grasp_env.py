@@ -240,3 +240,23 @@ def test_physics_divergence_raises_a_named_error(env):
     with pytest.raises(PhysicsDivergenceError):
         for _ in range(5):
             env.step(np.zeros(1))
+
+
+def test_an_environment_pickled_by_an_older_version_continues_identically():
+    """Checkpoints written before recorded reaches and randomization existed lack their attributes."""
+    env = ProstheticGraspEnv()
+    env.reset(seed=4)
+    for _ in range(30):
+        env.step(np.array([0.2], np.float32))
+    state = env.__getstate__()
+    for key in ("_act_force", "_act_gain", "_object_body", "_object_defaults", "_reach_selection", "_rest_height",
+                "_sensed", "_streams", "current_reach", "episode_steps", "plane_offset", "randomization", "reaches",
+                "time_stretch", "transport_kind", "world"):  # fmt: skip
+        del state[key]
+    old = pickle.loads(pickle.dumps(env))
+    old_style = ProstheticGraspEnv.__new__(ProstheticGraspEnv)
+    old_style.__setstate__(pickle.loads(pickle.dumps(state)))
+    for _ in range(40):
+        a, b = old.step(np.array([0.5], np.float32)), old_style.step(np.array([0.5], np.float32))
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1:4] == b[1:4]

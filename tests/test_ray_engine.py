@@ -38,3 +38,36 @@ def test_ray_bad_input_is_refused_before_any_trial(tmp_path, capsys):
     assert main(["experiment", "fig4a", "--address", "127.0.0.1:6379", "--out", str(out)]) == 2
     assert "--address needs --engine ray" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_ray_sweep_killed_with_sigkill_resumes_from_checkpoints(tmp_path):
+    """SIGKILL the Ray sweep's process group mid-run; the same command resumes each unfinished trial."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "fig4a"
+    args = ["experiment", "fig4a", "--engine", "ray", "--seeds", "1", "--workers", "2", "--frames", "1200",
+            "--out", str(out), *TINY_SET, "--set=checkpoint_every_epochs=1"]  # fmt: skip
+    proc = subprocess.Popen([sys.executable, "-m", "prosthetic_grasp.cli", *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
+    deadline = time.time() + 300
+    while time.time() < deadline and not list(out.glob("trials/*/checkpoints/ckpt_*.json")):
+        time.sleep(0.5)
+    assert list(out.glob("trials/*/checkpoints/ckpt_*.json")), "no checkpoint was written in time"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    time.sleep(2)  # Ray's own processes notice that the driver died
+    saved = {}
+    for trial in make_trials("fig4a", 1):
+        metrics = trial_dir(out, trial) / "metrics.csv"
+        saved[trial.name] = metrics.read_text().splitlines()[:2] if metrics.exists() else []
+    assert main(args) == 0
+    for trial in make_trials("fig4a", 1):
+        rows = (trial_dir(out, trial) / "metrics.csv").read_text().splitlines()
+        assert rows[-1].split(",")[1] == "1200"  # reached its budget
+        if len(saved[trial.name]) == 2:  # it had tested once: resumed, so that row is kept
+            assert rows[:2] == saved[trial.name]
+    assert not list(out.glob("trials/*/checkpoints/*.tmp*"))

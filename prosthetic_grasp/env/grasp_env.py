@@ -516,6 +516,11 @@ class ProstheticGraspEnv(gym.Env):
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        if "transport_kind" not in state:  # pickled before recorded reaches and randomization: their defaults
+            fresh = ProstheticGraspEnv(obs_set=state["obs_set"], action_mode=state["action_mode"])
+            for key, value in fresh.__getstate__().items():
+                state.setdefault(key, value)
+            state["episode_steps"] = state["max_episode_steps"]
         self.__dict__.update(state)
         if self.transport_kind == "human":
             source, subjects, start_styles, reach_ids = self._reach_selection
