@@ -169,3 +169,18 @@ def test_best_policy_ties_in_success_go_to_the_higher_return(tmp_path, monkeypat
         t._record_test(epoch)
     t._writer.close()
     assert kept == [30.0, 42.0]  # the first test, then the tie with a higher return; never a lower success
+
+
+@pytest.mark.slow
+def test_fast_preset_learns_to_grasp_within_100_episodes(tmp_path):
+    from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+    from prosthetic_grasp.experiments.rollout import run_episodes
+    from prosthetic_grasp.experiments.trained_policy import TrainedPolicy
+
+    out = tmp_path / "fast"
+    assert main(["train", "--no-progress", "--preset", "fast", "--seed", "1", "--out", str(out)]) == 0
+    trainer = Trainer(make_config("fast", seed=1), out)
+    assert trainer.resume() and trainer.agent_stream.episodes == 100
+    learned = run_episodes(ProstheticGraspEnv(), TrainedPolicy.from_file(out / "best_policy.pt"), 30, seed=4242,
+                           progress=False)  # fmt: skip
+    assert learned.success_rate >= 0.8
