@@ -47,10 +47,10 @@ class Trial:
 
 
 def make_trials(experiment: str, seeds: int) -> list[Trial]:
-    """All trials of a figure, setting by setting."""
+    """All trials of a figure, seed by seed: a sweep stopped early has every setting at its first seeds."""
     if experiment not in EXPERIMENTS:
         raise ValueError(f"unknown experiment {experiment!r}; choose one of {', '.join(EXPERIMENTS)}")
-    return [Trial(label, tuple(sorted(o.items())), s) for label, o in EXPERIMENTS[experiment] for s in range(seeds)]
+    return [Trial(label, tuple(sorted(o.items())), s) for s in range(seeds) for label, o in EXPERIMENTS[experiment]]
 
 
 def trial_dir(out: Path, trial: Trial) -> Path:
