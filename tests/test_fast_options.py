@@ -6,9 +6,9 @@ import itertools
 import numpy as np
 import pytest
 import torch
+from conftest import make_batch
 
 from prosthetic_grasp.agent.fused_sac import FusedSAC
-from prosthetic_grasp.agent.replay_buffer import Batch
 from prosthetic_grasp.agent.sac import SACSettings
 from prosthetic_grasp.cli import main
 from prosthetic_grasp.experiments import config as config_module
@@ -17,15 +17,7 @@ from prosthetic_grasp.experiments.training import Trainer
 
 
 def _batch(n=16, n_obs=3, seed=0, n_expert=6):
-    rng = np.random.default_rng(seed)
-    return Batch(
-        rng.standard_normal((n, n_obs)).astype(np.float32),
-        rng.uniform(-0.9, 0.9, (n, 1)).astype(np.float32),
-        rng.uniform(0, 1, n).astype(np.float32),
-        rng.standard_normal((n, n_obs)).astype(np.float32),
-        (np.arange(n) % 5 == 0).astype(np.float32),
-        np.arange(n) >= n - n_expert,
-    )
+    return make_batch(n, n_obs, seed, terminated=np.arange(n) % 5 == 0, n_expert=n_expert)
 
 
 def _autograd_gradients(agent, batch):

@@ -5,20 +5,11 @@ import math
 import numpy as np
 import pytest
 import torch
+from conftest import make_batch
 
-from prosthetic_grasp.agent.replay_buffer import Batch
 from prosthetic_grasp.agent.sac import SAC, SACSettings, TrainingDivergedError
 
-
-def _batch(n=4, n_obs=3, seed=0, terminated=None):
-    rng = np.random.default_rng(seed)
-    return Batch(
-        rng.standard_normal((n, n_obs)).astype(np.float32),
-        rng.uniform(-0.9, 0.9, (n, 1)).astype(np.float32),
-        rng.uniform(0, 1, n).astype(np.float32),
-        rng.standard_normal((n, n_obs)).astype(np.float32),
-        np.zeros(n, np.float32) if terminated is None else np.asarray(terminated, np.float32),
-    )
+_batch = make_batch
 
 
 def _np_mlp(net, x):
