@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-SMOOTHING_WINDOW = 15  # moving-average window of the paper's Fig. 4 (in tests)
+SMOOTHING_WINDOW = 15.0  # moving-average window of the paper's Fig. 4, in epochs (its x-axis)
 FINAL_TESTS = 3  # a trial's final score: the mean of its last three tests
 
 
@@ -63,16 +63,15 @@ def summarize(rows: list[dict[str, Any]], settings: list[str]) -> dict[str, dict
     return summary
 
 
-def moving_average(x: np.ndarray, window: int = SMOOTHING_WINDOW) -> np.ndarray:
-    """Trailing moving average; the first points average what exists so far."""
-    c = np.cumsum(np.insert(np.asarray(x, dtype=float), 0, 0.0))
-    idx = np.arange(1, len(x) + 1)
-    lo = np.maximum(idx - window, 0)
-    return (c[idx] - c[lo]) / (idx - lo)
+def moving_average(epochs: np.ndarray, x: np.ndarray, window: float = SMOOTHING_WINDOW) -> np.ndarray:
+    """Trailing moving average over the tests of the last `window` epochs (with tests every 10 epochs, the
+    last two; with a test every epoch, the last 15)."""
+    epochs, x = np.asarray(epochs, dtype=float), np.asarray(x, dtype=float)
+    return np.array([x[(epochs > e - window) & (epochs <= e)].mean() for e in epochs])
 
 
 def figure_png(rows: list[dict[str, Any]], settings: list[str], path: Path, title: str) -> None:
-    """Test return against epochs, smoothed over 15 tests, mean over seeds with a 95 % bootstrap band."""
+    """Test return against epochs, smoothed over 15 epochs, mean over seeds with a 95 % bootstrap band."""
     import matplotlib.pyplot as plt
 
     from prosthetic_grasp.experiments.plots import MAX_RETURN, save_figure
@@ -86,8 +85,8 @@ def figure_png(rows: list[dict[str, Any]], settings: list[str], path: Path, titl
         curves = {}
         for seed, seed_rows in seeds.items():
             seed_rows = sorted(seed_rows, key=lambda r: r["epoch"])
-            curves[seed] = dict(zip([r["epoch"] for r in seed_rows],
-                                    moving_average([r["test_return"] for r in seed_rows])))  # fmt: skip
+            epochs = [r["epoch"] for r in seed_rows]
+            curves[seed] = dict(zip(epochs, moving_average(epochs, [r["test_return"] for r in seed_rows])))
         epochs = sorted(set.intersection(*(set(c) for c in curves.values())))
         if not epochs:
             continue
@@ -102,7 +101,7 @@ def figure_png(rows: list[dict[str, Any]], settings: list[str], path: Path, titl
         ax.fill_between(epochs, lo, hi, color=line.get_color(), alpha=0.2, lw=0)
     ax.axhline(MAX_RETURN, color="grey", ls=":", lw=1)
     ax.set_xlabel("epoch (1000 frames)")
-    ax.set_ylabel("test return (moving average of 15 tests)")
+    ax.set_ylabel("test return (moving average over 15 epochs)")
     ax.set_ylim(-1, 46)
     ax.set_title(title, fontsize=10)
     ax.legend(fontsize=8, loc="best")
