@@ -63,11 +63,12 @@ def test_ray_sweep_killed_with_sigkill_resumes_from_checkpoints(tmp_path):
     saved = {}
     for trial in make_trials("fig4a", 1):
         metrics = trial_dir(out, trial) / "metrics.csv"
-        saved[trial.name] = metrics.read_text().splitlines()[:2] if metrics.exists() else []
+        checkpointed = list((trial_dir(out, trial) / "checkpoints").glob("ckpt_*.json"))
+        saved[trial.name] = metrics.read_text().splitlines()[:2] if metrics.exists() and checkpointed else []
     assert main(args) == 0
     for trial in make_trials("fig4a", 1):
         rows = (trial_dir(out, trial) / "metrics.csv").read_text().splitlines()
         assert rows[-1].split(",")[1] == "1200"  # reached its budget
-        if len(saved[trial.name]) == 2:  # it had tested once: resumed, so that row is kept
+        if len(saved[trial.name]) == 2:  # it had tested and checkpointed: resumed, so that row is kept
             assert rows[:2] == saved[trial.name]
     assert not list(out.glob("trials/*/checkpoints/*.tmp*"))

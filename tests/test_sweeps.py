@@ -71,12 +71,13 @@ def test_sweep_killed_with_sigkill_resumes_from_checkpoints_and_skips_finished(t
     saved = {}
     for trial in make_trials("fig4a", 1):
         metrics = trial_dir(out, trial) / "metrics.csv"
-        saved[trial.name] = metrics.read_text().splitlines()[:2] if metrics.exists() else []
+        checkpointed = list((trial_dir(out, trial) / "checkpoints").glob("ckpt_*.json"))
+        saved[trial.name] = metrics.read_text().splitlines()[:2] if metrics.exists() and checkpointed else []
     assert main(["experiment", "fig4a", "--seeds", "1", "--workers", "2", "--frames", "1200", "--out", str(out),
                  *TINY_SET, "--set=checkpoint_every_epochs=1"]) == 0  # fmt: skip
     for trial in make_trials("fig4a", 1):
         rows = (trial_dir(out, trial) / "metrics.csv").read_text().splitlines()
         assert rows[-1].split(",")[1] == "1200"  # reached its budget
-        if len(saved[trial.name]) == 2:  # it had tested once: resumed, so that row (with its wall time) is kept
+        if len(saved[trial.name]) == 2:  # it had tested and checkpointed: resumed, so that row (and wall time) is kept
             assert rows[:2] == saved[trial.name]
     assert not list(out.glob("trials/*/checkpoints/*.tmp*"))
