@@ -215,7 +215,13 @@ def _cmd_train(args: argparse.Namespace) -> int:
         from prosthetic_grasp.experiments.checkpoint import atomic_write_text
 
         atomic_write_text(run_dir / "config.json", json.dumps(config.as_dict(), indent=1))
+    from prosthetic_grasp.experiments.training import RunInUseError
+
     trainer = Trainer(config, run_dir)
+    try:
+        trainer.lock()
+    except RunInUseError as exc:
+        raise UsageError(str(exc)) from None
     if args.resume is not None:
         if trainer.resume():
             print(f"resuming {run_dir} at {trainer.frames} frames, {trainer.agent_stream.episodes} episodes",

@@ -2,6 +2,10 @@
 
 import csv
 import json
+import sys
+from pathlib import Path
+
+import pytest
 
 from prosthetic_grasp.cli import main
 from prosthetic_grasp.experiments.sweeps import make_trials, trial_dir
@@ -81,3 +85,48 @@ def test_sweep_killed_with_sigkill_resumes_from_checkpoints_and_skips_finished(t
         if len(saved[trial.name]) == 2:  # it had tested and checkpointed: resumed, so that row (and wall time) is kept
             assert rows[:2] == saved[trial.name]
     assert not list(out.glob("trials/*/checkpoints/*.tmp*"))
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers follow their parent on Linux")
+def test_workers_end_when_the_sweep_process_is_killed_alone(tmp_path):
+    """`kill PID` of the sweep (not its process group) must not leave workers training on."""
+    import os
+    import signal
+    import subprocess
+    import time
+
+    out = tmp_path / "fig4a"
+    cmd = [sys.executable, "-m", "prosthetic_grasp.cli", "experiment", "fig4a", "--seeds", "1", "--workers", "2",
+           "--frames", "100000", "--out", str(out), *TINY_SET]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    while time.time() < deadline and len(list(out.glob("trials/*/metrics.csv"))) < 2:
+        time.sleep(0.5)
+
+    def children() -> list[int]:
+        pids = []
+        for stat in Path("/proc").glob("[0-9]*/stat"):
+            try:
+                fields = stat.read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == proc.pid:
+                pids.append(int(stat.parent.name))
+        return pids
+
+    workers = children()
+    assert workers, "the sweep started no workers"
+    os.kill(proc.pid, signal.SIGTERM)
+    proc.wait()
+    deadline = time.time() + 30
+    while time.time() < deadline and any(Path(f"/proc/{pid}").exists() for pid in workers):
+        time.sleep(0.2)
+    alive = [pid for pid in workers if Path(f"/proc/{pid}").exists() and "zombie" not in _state(pid)]
+    assert not alive, f"workers {alive} outlived the sweep"
+
+
+def _state(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/status").read_text().split("State:")[1].split("\n")[0].lower()
+    except (OSError, IndexError):
+        return "zombie"

@@ -204,3 +204,20 @@ def test_figure_commands_from_a_run(tmp_path, capsys):
     assert main(["figure", "frames", str(out), "--checkpoint", "final"]) == 2
     assert "succeeded in none" in capsys.readouterr().err
     assert main(["figure", "frames", str(tmp_path / "missing")]) == 2
+
+
+def test_a_run_directory_is_trained_by_one_process_at_a_time(tmp_path, capsys):
+    from prosthetic_grasp.experiments.training import RunInUseError
+
+    first = Trainer(make_config(seed=0, **TINY), tmp_path / "run")
+    first.lock()
+    (tmp_path / "run" / "config.json").write_text(json.dumps(first.config.as_dict()))
+    second = Trainer(make_config(seed=0, **TINY), tmp_path / "run")
+    with pytest.raises(RunInUseError, match=f"being trained by pid {os.getpid()}"):
+        second.resume()
+    proc = subprocess.run([sys.executable, "-m", "prosthetic_grasp.cli", "train", "--resume", str(tmp_path / "run")],
+                          capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 2 and "is being trained by pid" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    first._lock_file.close()  # the process ends: the directory is free again
+    assert second.resume() is False

@@ -7,6 +7,7 @@ sweep started again with the same command loses at most one checkpoint interval 
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
@@ -76,6 +77,18 @@ def run_trial(out: Path, trial: Trial, base: dict[str, Any]) -> dict[str, Any]:
     return {"trial": trial.name, "status": "resumed" if resumed else "trained", "test_return": row["test_return"]}
 
 
+def _die_with_parent() -> None:
+    """On Linux, end this worker when the sweep's process dies (a `kill PID` of the sweep would otherwise leave
+    workers training on; the run-directory lock keeps a restarted sweep from training the same trial twice)."""
+    import ctypes
+    import signal
+    import sys
+
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError):
+            ctypes.CDLL("libc.so.6").prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+
+
 def _worker(out: Path, trial: Trial, base: dict[str, Any]) -> dict[str, Any]:
     try:
         return run_trial(out, trial, base)
@@ -97,7 +110,9 @@ def run_local(
     if not pending:
         return results
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=ctx) as pool:
+    with ProcessPoolExecutor(
+        max_workers=min(workers, len(pending)), mp_context=ctx, initializer=_die_with_parent
+    ) as pool:
         futures = {pool.submit(_worker, out, t, base) for t in pending}
         while futures:
             done, futures = wait(futures, return_when=FIRST_COMPLETED)

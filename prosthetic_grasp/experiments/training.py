@@ -9,6 +9,7 @@ import csv
 import io
 import json
 import math
+import os
 import pickle
 import random
 import time
@@ -41,6 +42,13 @@ from prosthetic_grasp.expert.scripted_expert import ScriptedExpert
 EXPERT_SEED_OFFSET = 1_000_003  # the expert's environment draws its own reaches
 STARTS_SEED_OFFSET = 3_000_017  # the draws of expert-state starts
 TEST_SEED_OFFSET = 2_000_003  # test episodes use fresh reaches no training episode sees
+
+LOCK_NAME = "run.lock"  # held by the process training the directory
+
+
+class RunInUseError(RuntimeError):
+    """Another live process is training the same run directory."""
+
 
 METRIC_FIELDS = (
     "epoch", "frames", "agent_episodes", "expert_episodes", "updates", "test_return", "test_success",
@@ -116,6 +124,7 @@ class Trainer:
         self.last_losses: dict[str, float] = {}
         self.best_test_success = -1.0
         self.best_test_return = -math.inf  # ties in success go to the higher return
+        self._lock_file = None
         self.wall_time = 0.0
 
     # ------------------------------------------------------------------------------------------
@@ -205,7 +214,7 @@ class Trainer:
     def run(self, progress: bool = True) -> dict[str, Any]:
         """Train until the budget is spent; returns the last metrics row."""
         c = self.config
-        self.run_dir.mkdir(parents=True, exist_ok=True)
+        self.lock()
         atomic_write_text(self.run_dir / "config.json", json.dumps(c.as_dict(), indent=1))
         total = c.frames if c.frames is not None else c.episodes
         unit = "frame" if c.frames is not None else "episode"
@@ -345,8 +354,35 @@ class Trainer:
         """Write a checkpoint of the whole run."""
         return save_checkpoint(self.run_dir, self.state_dict(), self.frames, self.config.keep_checkpoints)
 
+    def lock(self) -> None:
+        """Hold the run directory for this process (released when it exits, even by SIGKILL).
+
+        Raises RunInUseError when another live process trains the same directory.
+        """
+        if self._lock_file is not None:
+            return
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        handle = open(self.run_dir / LOCK_NAME, "a+")  # noqa: SIM115 - held open for the whole run
+        try:
+            import fcntl
+
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except ImportError:  # no fcntl (Windows): no protection
+            pass
+        except OSError:
+            handle.seek(0)
+            owner = handle.read().strip() or "another process"
+            handle.close()
+            raise RunInUseError(f"{self.run_dir} is being trained by {owner}; wait for it or stop it first") from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"pid {os.getpid()}")
+        handle.flush()
+        self._lock_file = handle
+
     def resume(self) -> bool:
         """Load the newest valid checkpoint; False when there is none."""
+        self.lock()
         for folder in (self.run_dir, self.run_dir / "checkpoints"):
             for leftover in folder.glob(".*"):  # temporary files of a write that was killed
                 if leftover.is_file():
