@@ -219,5 +219,5 @@ def test_a_run_directory_is_trained_by_one_process_at_a_time(tmp_path, capsys):
                           capture_output=True, text=True)  # fmt: skip
     assert proc.returncode == 2 and "is being trained by pid" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
-    first._lock_file.close()  # the process ends: the directory is free again
+    first.unlock()  # as at the end of its run, or of its process
     assert second.resume() is False

@@ -254,6 +254,7 @@ class Trainer:
         finally:
             bar.close()
             self._writer.close()
+            self.unlock()
         return self.metrics[-1]
 
     # ------------------------------------------------------------------------------------------
@@ -379,6 +380,12 @@ class Trainer:
         handle.write(f"pid {os.getpid()}")
         handle.flush()
         self._lock_file = handle
+
+    def unlock(self) -> None:
+        """Let another trainer take the run directory (the end of `run`, normal or not)."""
+        if self._lock_file is not None:
+            self._lock_file.close()
+            self._lock_file = None
 
     def resume(self) -> bool:
         """Load the newest valid checkpoint; False when there is none."""
