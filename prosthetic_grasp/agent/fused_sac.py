@@ -17,14 +17,13 @@ al. 2018).
 from __future__ import annotations
 
 import copy
-import math
 
 import numpy as np
 import torch
 from torch import nn
 
 from prosthetic_grasp.agent import stacked_mlp
-from prosthetic_grasp.agent.networks import LOG_STD_MAX, LOG_STD_MIN, TanhGaussianPolicy
+from prosthetic_grasp.agent.networks import LOG_STD_MAX, LOG_STD_MIN, TanhGaussianPolicy, squashed_sample
 from prosthetic_grasp.agent.replay_buffer import Batch
 from prosthetic_grasp.agent.sac import SAC, ActingAgent, SACSettings, batch_tensors, check_finite
 
@@ -47,14 +46,6 @@ def _pack(modules: list[nn.Sequential], n_in: int, n_out: int) -> list[tuple[tor
             b[i, 0, : layer.out_features] = layer.bias.detach()
         packed.append((w, b))
     return packed
-
-
-def _squash(mean: torch.Tensor, log_std: torch.Tensor, noise: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """The reparameterized tanh-Gaussian action and its log-probability (as `TanhGaussianPolicy.sample`)."""
-    u = mean + log_std.exp() * noise
-    log_prob = (-0.5 * noise.pow(2) - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
-    log_prob = log_prob - (2.0 * (math.log(2.0) - u - nn.functional.softplus(-2.0 * u))).sum(-1)
-    return torch.tanh(u), log_prob
 
 
 class FusedSAC(ActingAgent):
@@ -116,7 +107,7 @@ class FusedSAC(ActingAgent):
             if deterministic:
                 return torch.tanh(mean).squeeze(0).numpy()
             noise = torch.randn(mean.shape, generator=self.generator)
-            return _squash(mean, log_std, noise)[0].squeeze(0).numpy()
+            return squashed_sample(mean, log_std, noise)[0].squeeze(0).numpy()
 
     def _inputs(self, obs: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Stacked inputs of the policy, V and each Q, and the zero padding of a state to the widest input."""
@@ -126,9 +117,10 @@ class FusedSAC(ActingAgent):
 
     def _bc_mask(self, batch: Batch, q_demo: torch.Tensor, q_new: torch.Tensor) -> tuple[torch.Tensor, float]:
         """Expert samples whose action Q values above the policy's (the Q-filter), and the expert count."""
-        expert = torch.as_tensor(batch.expert, dtype=torch.bool) if batch.expert is not None else None
-        if expert is None:
+        if batch.expert is None:
             expert = torch.zeros(q_new.shape, dtype=torch.bool)
+        else:
+            expert = torch.as_tensor(batch.expert, dtype=torch.bool)
         return expert & (q_demo > q_new), max(float(expert.sum()), 1.0)
 
     # ------------------------------------------------------------------------------------------
@@ -144,7 +136,7 @@ class FusedSAC(ActingAgent):
             v_next = stacked_mlp.reference_forward(target_in, self._target_layers(), self.norm_critic)[0, :, 0]
         mean, log_std = out[POLICY].chunk(2, dim=-1)
         noise = torch.randn(mean.shape, generator=self.generator)
-        new_action, log_prob = _squash(mean, log_std.clamp(LOG_STD_MIN, LOG_STD_MAX), noise)
+        new_action, log_prob = squashed_sample(mean, log_std.clamp(LOG_STD_MIN, LOG_STD_MAX), noise)
         q_layers = [(w[FIRST_Q:].detach(), b[FIRST_Q:].detach()) for w, b in self._layers()]
         x_new = torch.cat([obs, new_action], 1).unsqueeze(0).expand(self.n_q, -1, -1)
         q_new = stacked_mlp.reference_forward(x_new, q_layers, self.norm_critic)[:, :, 0].min(dim=0).values
@@ -181,7 +173,7 @@ class FusedSAC(ActingAgent):
             mean, log_std_raw = out[POLICY, :, :n_act], out[POLICY, :, n_act:]
             log_std = log_std_raw.clamp(LOG_STD_MIN, LOG_STD_MAX)
             noise = torch.randn(mean.shape, generator=self.generator)
-            new_action, log_prob = _squash(mean, log_std, noise)
+            new_action, log_prob = squashed_sample(mean, log_std, noise)
             # Q_i(s, pi(s)) with Q's weights: the policy's gradient reaches only the action.
             q_layers = [(w[FIRST_Q:], b[FIRST_Q:]) for w, b in layers]
             x_new = torch.cat([obs, new_action], 1).unsqueeze(0).expand(self.n_q, -1, -1)
@@ -219,8 +211,9 @@ class FusedSAC(ActingAgent):
             grad_out[VALUE, :, 0] = v_err / n
             grad_out[FIRST_Q:, :, 0] = q_err / n
             grads, _ = stacked_mlp.backward(grad_out, cache, self.norm_main)
-            alpha_grad = -(log_prob + self.target_entropy).mean() if s.learn_alpha else None
-            if s.learn_alpha:
+            alpha_grad = None
+            if s.learn_alpha:  # d/d log_alpha of -(log_alpha (log pi + target entropy)).mean()
+                alpha_grad = -(log_prob + self.target_entropy).mean()
                 losses["loss_alpha"] = self.log_alpha.detach() * alpha_grad
         return grads, losses, alpha_grad
 

@@ -44,6 +44,17 @@ class QNetwork(nn.Module):
         return torch.stack([q(x).squeeze(-1) for q in self.critics])
 
 
+def squashed_sample(
+    mean: torch.Tensor, log_std: torch.Tensor, noise: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """tanh(mean + std * noise) and its log-probability under the tanh-squashed Gaussian."""
+    u = mean + log_std.exp() * noise
+    log_prob = (-0.5 * noise.pow(2) - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
+    # log(1 - tanh(u)^2) written stably: 2 (log 2 - u - softplus(-2u)).
+    log_prob = log_prob - (2.0 * (math.log(2.0) - u - nn.functional.softplus(-2.0 * u))).sum(-1)
+    return torch.tanh(u), log_prob
+
+
 class TanhGaussianPolicy(nn.Module):
     """pi_phi(a|s): a Gaussian in pre-squash space, squashed by tanh into [-1, 1]."""
 
@@ -60,14 +71,7 @@ class TanhGaussianPolicy(nn.Module):
     def sample(self, obs: torch.Tensor, generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         """A reparameterized action and its log-probability (with the tanh change of variables)."""
         mean, log_std = self.distribution(obs)
-        std = log_std.exp()
-        noise = torch.randn(mean.shape, generator=generator)
-        u = mean + std * noise
-        action = torch.tanh(u)
-        log_prob = (-0.5 * noise.pow(2) - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
-        # log(1 - tanh(u)^2) written stably: 2 (log 2 - u - softplus(-2u)).
-        log_prob = log_prob - (2.0 * (math.log(2.0) - u - nn.functional.softplus(-2.0 * u))).sum(-1)
-        return action, log_prob
+        return squashed_sample(mean, log_std, torch.randn(mean.shape, generator=generator))
 
     def mean_action(self, obs: torch.Tensor) -> torch.Tensor:
         """The deterministic action used in tests: tanh of the mean."""
