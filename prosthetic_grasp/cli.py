@@ -375,6 +375,10 @@ def _experiment_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--frames", type=_positive_int, default=None, help="budget per trial in agent frames")
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="any other train config field for every trial, e.g. --set test_episodes=20")  # fmt: skip
+    p.add_argument("--reuse", action="append", default=[], metavar="DIR",
+                   help="take finished trials of the same config from this experiment directory (e.g. runs/fig4a)")  # fmt: skip
+    p.add_argument("--report-only", action="store_true",
+                   help="train nothing: write the table, summary and figure from the trials finished so far")  # fmt: skip
     p.set_defaults(func=_cmd_experiment)
 
 
@@ -429,16 +433,29 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         raise UsageError(str(exc)) from None
     out = Path(args.out or f"runs/{args.name}")
+    sources = [Path(d) for d in args.reuse]
+    for source in sources:
+        if not (source / "trials").is_dir():
+            raise UsageError(f"--reuse {source}: no trials/ directory there; give an experiment directory")
+        if source.resolve() == out.resolve():
+            raise UsageError(f"--reuse {source} is this sweep's own --out; give another experiment directory")
+    if args.report_only and not (out / "trials").is_dir():
+        raise UsageError(f"--report-only: {out} has no trials yet; run the experiment first")
     try:
         sweeps.check_or_write_spec(out, sweeps.sweep_spec(args.name, args.seeds, base))
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    reused = sweeps.reuse_finished(out, trials, base, sources)
+    if reused:
+        print(f"reused {len(reused)} finished trial(s) from {', '.join(map(str, sources))}: {', '.join(reused)}")
 
     from tqdm import tqdm
 
     finished = sum(sweeps.is_finished(out, t) for t in trials)
-    bar = tqdm(total=len(trials), initial=finished, unit="trial", desc=args.name)
-    if args.engine == "ray":
+    bar = tqdm(total=len(trials), initial=finished, unit="trial", desc=args.name, disable=args.report_only)
+    if args.report_only:
+        results = []
+    elif args.engine == "ray":
         from prosthetic_grasp.experiments.ray_engine import RayEngineError, run_ray
 
         try:
@@ -452,6 +469,9 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     failed = [r for r in results if r["status"] == "failed"]
     settings = [label for label, _ in sweeps.EXPERIMENTS[args.name]]
     rows = sweeps.collect_results(out, trials)
+    finished = sum(sweeps.is_finished(out, t) for t in trials)
+    if finished < len(trials):
+        print(f"{finished} of {len(trials)} trials finished; the table and statistics cover those only")
     sweeps.write_results_csv(rows, out / "results.csv")
     if rows:
         summary = summarize(rows, settings)

@@ -31,6 +31,38 @@ def test_tiny_sweep_writes_the_table_and_the_figure_and_resumes_without_rerunnin
     assert (out / "fig4a.png").stat().st_size > 1000
 
 
+def test_finished_trials_are_reused_across_experiments_and_reported_without_training(tmp_path, capsys):
+    fig4a, fig4b = tmp_path / "fig4a", tmp_path / "fig4b"
+    common = ["--seeds", "1", "--workers", "1", "--frames", "200", *TINY_SET]
+    assert main(["experiment", "fig4a", "--out", str(fig4a), *common]) == 0
+    capsys.readouterr()
+    # an unfinished trial (tests written, no policy.pt yet) must not count as a final score
+    partial = fig4b / "trials" / "beta_0.5-seed0"
+    partial.mkdir(parents=True)
+    (partial / "metrics.csv").write_text((fig4a / "trials" / "RL-seed0" / "metrics.csv").read_text())
+
+    assert main(["experiment", "fig4b", "--out", str(fig4b), "--reuse", str(fig4a), "--report-only", *common]) == 0
+    printed = capsys.readouterr().out
+    assert "reused 2 finished trial(s)" in printed and "2 of 7 trials finished" in printed
+    for a_name, b_name in (("RL-seed0", "beta_0-seed0"), ("RL_IL-seed0", "beta_0.3-seed0")):
+        a, b = fig4a / "trials" / a_name / "policy.pt", fig4b / "trials" / b_name / "policy.pt"
+        assert b.read_bytes() == a.read_bytes()
+    assert not (fig4b / "trials" / "beta_0.1-seed0").exists()  # report-only trains nothing
+    rows = list(csv.DictReader((fig4b / "results.csv").open()))
+    assert {r["setting"] for r in rows} == {"beta=0", "beta=0.3"}
+    assert set(json.loads((fig4b / "summary.json").read_text())) == {"beta=0", "beta=0.3"}
+
+    other = tmp_path / "fig4b-longer"  # another budget is another config: nothing to reuse
+    assert main(["experiment", "fig4b", "--out", str(other), "--reuse", str(fig4a), "--report-only",
+                 *common[:4], "--frames", "300", *TINY_SET]) == 2  # no trials there yet
+    (other / "trials").mkdir(parents=True)
+    assert main(["experiment", "fig4b", "--out", str(other), "--reuse", str(fig4a), "--report-only",
+                 *common[:4], "--frames", "300", *TINY_SET]) == 0  # fmt: skip
+    assert "reused" not in capsys.readouterr().out
+    assert main(["experiment", "fig4b", "--out", str(other), "--reuse", str(tmp_path / "nowhere")]) == 2
+    assert "--reuse" in capsys.readouterr().err
+
+
 def test_failing_trial_gives_a_non_zero_exit_naming_it(tmp_path, capsys):
     out = tmp_path / "fig4a"
     (out / "trials").mkdir(parents=True)

@@ -13,6 +13,7 @@ import io
 import json
 import multiprocessing
 import os
+import shutil
 import traceback
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -60,6 +61,52 @@ def trial_dir(out: Path, trial: Trial) -> Path:
 
 def is_finished(out: Path, trial: Trial) -> bool:
     return (trial_dir(out, trial) / "policy.pt").exists()
+
+
+IMPLEMENTATION_FIELDS = ("fused_update", "torch_threads")
+"""Config fields that change how a trial computes, not what it learns: ignored when matching trials to reuse."""
+
+
+def _learning_config(config: dict[str, Any]) -> str:
+    """A trial's config as a key: defaults filled in for fields older versions did not save."""
+    from prosthetic_grasp.experiments.config import TrainConfig
+
+    full = {**TrainConfig().as_dict(), **config}
+    return json.dumps({k: v for k, v in sorted(full.items()) if k not in IMPLEMENTATION_FIELDS})
+
+
+def _link_or_copy(src: str, dst: str) -> None:
+    try:
+        os.link(src, dst)
+    except OSError:
+        shutil.copy2(src, dst)
+
+
+def reuse_finished(out: Path, trials: list[Trial], base: dict[str, Any], sources: list[Path]) -> list[str]:
+    """Bring into this sweep the finished trials of other experiment directories that trained exactly the
+    config of one of its trials not yet started (fig4a's trials are fig4b's beta 0 / 0.3 and fig4c's O0).
+    Files are hard-linked where the filesystem allows, else copied; returns the names of the trials reused."""
+    from prosthetic_grasp.experiments.config import make_config
+
+    finished: dict[str, Path] = {}
+    for source in sources:
+        for config_file in sorted((source / "trials").glob("*/config.json")):
+            if (config_file.parent / "policy.pt").exists():
+                finished.setdefault(_learning_config(json.loads(config_file.read_text())), config_file.parent)
+    reused = []
+    for t in trials:
+        dest = trial_dir(out, t)
+        if dest.exists():
+            continue
+        key = _learning_config(make_config(**{**base, **dict(t.overrides), "seed": t.seed}).as_dict())
+        if key not in finished:
+            continue
+        tmp = dest.with_name(f".{dest.name}.reusing")
+        shutil.rmtree(tmp, ignore_errors=True)
+        shutil.copytree(finished[key], tmp, copy_function=_link_or_copy, ignore=shutil.ignore_patterns("run.lock"))
+        os.replace(tmp, dest)
+        reused.append(t.name)
+    return reused
 
 
 def run_trial(out: Path, trial: Trial, base: dict[str, Any]) -> dict[str, Any]:
@@ -125,11 +172,12 @@ def run_local(
 
 
 def collect_results(out: Path, trials: list[Trial]) -> list[dict[str, Any]]:
-    """The tidy table: one row per trial per test."""
+    """The tidy table: one row per test of each finished trial (an unfinished trial's last tests are not its
+    final score, so it is left out until it finishes)."""
     rows = []
     for t in trials:
         metrics = trial_dir(out, t) / "metrics.csv"
-        if not metrics.exists():
+        if not is_finished(out, t) or not metrics.exists():
             continue
         for r in csv.DictReader(metrics.open()):
             rows.append({
