@@ -376,7 +376,7 @@ def _experiment_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="any other train config field for every trial, e.g. --set test_episodes=20")  # fmt: skip
     p.add_argument("--reuse", action="append", default=[], metavar="DIR",
-                   help="take finished trials of the same config from this experiment dir (e.g. runs/fig4a)")  # fmt: skip
+                   help="take finished trials of the same config from this sweep dir, e.g. runs/fig4a")  # fmt: skip
     p.add_argument("--report-only", action="store_true",
                    help="train nothing: write the table, summary and figure of the trials finished so far")  # fmt: skip
     p.set_defaults(func=_cmd_experiment)
