@@ -53,11 +53,11 @@ def test_finished_trials_are_reused_across_experiments_and_reported_without_trai
     assert set(json.loads((fig4b / "summary.json").read_text())) == {"beta=0", "beta=0.3"}
 
     other = tmp_path / "fig4b-longer"  # another budget is another config: nothing to reuse
-    assert main(["experiment", "fig4b", "--out", str(other), "--reuse", str(fig4a), "--report-only",
-                 *common[:4], "--frames", "300", *TINY_SET]) == 2  # no trials there yet
+    longer = ["experiment", "fig4b", "--out", str(other), "--reuse", str(fig4a), "--report-only", *common]
+    longer[longer.index("200")] = "300"
+    assert main(longer) == 2  # no trials there yet
     (other / "trials").mkdir(parents=True)
-    assert main(["experiment", "fig4b", "--out", str(other), "--reuse", str(fig4a), "--report-only",
-                 *common[:4], "--frames", "300", *TINY_SET]) == 0  # fmt: skip
+    assert main(longer) == 0
     assert "reused" not in capsys.readouterr().out
     assert main(["experiment", "fig4b", "--out", str(other), "--reuse", str(tmp_path / "nowhere")]) == 2
     assert "--reuse" in capsys.readouterr().err
