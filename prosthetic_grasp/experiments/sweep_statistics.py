@@ -97,9 +97,9 @@ def figure_png(rows: list[dict[str, Any]], settings: list[str], path: Path, titl
             lo, hi = np.array(est).T
         else:
             lo = hi = mean
-        (line,) = ax.plot(epochs, mean, label=f"{setting} ({values.shape[1]} seeds)")
+        (line,) = ax.plot(epochs, mean, label=f"{setting} ({values.shape[1]} seed{'s' if values.shape[1] > 1 else ''})")
         ax.fill_between(epochs, lo, hi, color=line.get_color(), alpha=0.2, lw=0)
-    ax.axhline(MAX_RETURN, color="grey", ls=":", lw=1)
+    ax.axhline(MAX_RETURN, color="grey", ls=":", lw=1, label=f"paper's maximum ({MAX_RETURN})")
     ax.set_xlabel("epoch (1000 frames)")
     ax.set_ylabel("test return (moving average over 15 epochs)")
     ax.set_ylim(-1, 46)
