@@ -16,7 +16,8 @@ TINY_SET = ["--set=learning_starts=100", "--set=epoch_frames=100", "--set=test_e
 
 def test_tiny_sweep_writes_the_table_and_the_figure_and_resumes_without_rerunning(tmp_path, capsys):
     out = tmp_path / "fig4a"
-    args = ["experiment", "fig4a", "--workers", "2", "--frames", "200", "--out", str(out), *TINY_SET]
+    args = ["experiment", "fig4a", "--workers", "2", "--frames", "300", "--out", str(out), *TINY_SET,
+            "--set=checkpoint_every_epochs=1"]  # fmt: skip
     assert main([*args, "--seeds", "1"]) == 0
     first = {t.name: (trial_dir(out, t) / "policy.pt").stat().st_mtime_ns for t in make_trials("fig4a", 1)}
     assert main([*args, "--seeds", "2"]) == 0  # the seed-0 trials are finished and only read
@@ -29,6 +30,8 @@ def test_tiny_sweep_writes_the_table_and_the_figure_and_resumes_without_rerunnin
     assert set(summary) == {"RL", "RL+IL"}
     assert {"mean", "mean_ci", "iqm", "iqm_ci"} <= set(summary["RL"]["final_return"])
     assert (out / "fig4a.png").stat().st_size > 1000
+    for trial in make_trials("fig4a", 2):  # a finished trial keeps its newest checkpoint only
+        assert len(list((trial_dir(out, trial) / "checkpoints").glob("ckpt_*.pt"))) == 1
 
 
 def test_finished_trials_are_reused_across_experiments_and_reported_without_training(tmp_path, capsys):

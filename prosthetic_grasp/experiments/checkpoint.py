@@ -73,10 +73,15 @@ def save_checkpoint(run_dir: Path, state: dict[str, Any], frames: int, keep: int
     }
     # The metadata goes last: a checkpoint without it is incomplete and is skipped on resume.
     atomic_write_text(path.with_suffix(".json"), json.dumps(meta, indent=1))
-    for old in sorted(folder.glob("ckpt_*.pt"))[:-keep]:
+    prune_checkpoints(run_dir, keep)
+    return path
+
+
+def prune_checkpoints(run_dir: Path, keep: int) -> None:
+    """Delete all but the newest `keep` checkpoints of a run."""
+    for old in sorted((run_dir / CHECKPOINT_DIR).glob("ckpt_*.pt"))[:-keep]:
         old.with_suffix(".json").unlink(missing_ok=True)
         old.unlink(missing_ok=True)
-    return path
 
 
 def list_checkpoints(run_dir: Path) -> list[Path]:

@@ -1,8 +1,9 @@
 """The paper's figure experiments as resumable sweeps of training trials over settings and seeds.
 
 A trial is one training run directory `OUT/trials/<setting>-seed<seed>`: a finished trial (its
-`policy.pt` exists) is skipped, an unfinished one resumes from its newest checkpoint, so an interrupted
-sweep started again with the same command loses at most one checkpoint interval per trial.
+`policy.pt` exists) is skipped and keeps only its newest checkpoint (enough to extend its budget with
+`train --resume`); an unfinished one resumes from its newest checkpoint, so an interrupted sweep started
+again with the same command loses at most one checkpoint interval per trial.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from prosthetic_grasp.experiments.checkpoint import atomic_write_text
+from prosthetic_grasp.experiments.checkpoint import atomic_write_text, prune_checkpoints
 
 BETAS = (0.0, 0.1, 0.3, 0.5, 0.7, 0.9, 1.0)
 EXPERIMENTS: dict[str, list[tuple[str, dict[str, Any]]]] = {
@@ -121,6 +122,7 @@ def run_trial(out: Path, trial: Trial, base: dict[str, Any]) -> dict[str, Any]:
     trainer = Trainer(config, run_dir)
     resumed = trainer.resume()
     row = trainer.run(progress=False)
+    prune_checkpoints(run_dir, keep=1)  # a finished trial is skipped, not resumed: its newest one is enough
     return {"trial": trial.name, "status": "resumed" if resumed else "trained", "test_return": row["test_return"]}
 
 
