@@ -386,7 +386,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from prosthetic_grasp.experiments import sweeps
-    from prosthetic_grasp.experiments.config import ConfigError, field_types, make_config
+    from prosthetic_grasp.experiments.config import ConfigError, field_types
     from prosthetic_grasp.experiments.sweep_statistics import figure_png, summarize
 
     if args.engine not in ENGINES:
@@ -429,7 +429,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         raise UsageError(f"{args.name} sets {varied[0]} itself in each trial; drop --set {varied[0]}=...")
     try:  # every trial's config is checked before any trial starts
         for t in trials:
-            make_config(**{**base, **dict(t.overrides), "seed": t.seed})
+            sweeps.trial_config(t, base)
     except ConfigError as exc:
         raise UsageError(str(exc)) from None
     out = Path(args.out or f"runs/{args.name}")

@@ -20,9 +20,12 @@ from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from prosthetic_grasp.experiments.checkpoint import atomic_write_text, prune_checkpoints
+
+if TYPE_CHECKING:
+    from prosthetic_grasp.experiments.config import TrainConfig
 
 BETAS = (0.0, 0.1, 0.3, 0.5, 0.7, 0.9, 1.0)
 EXPERIMENTS: dict[str, list[tuple[str, dict[str, Any]]]] = {
@@ -60,6 +63,13 @@ def trial_dir(out: Path, trial: Trial) -> Path:
     return out / "trials" / trial.name
 
 
+def trial_config(trial: Trial, base: dict[str, Any]) -> TrainConfig:
+    """The validated config one trial trains: the sweep's base, the setting's overrides, the seed."""
+    from prosthetic_grasp.experiments.config import make_config
+
+    return make_config(**{**base, **dict(trial.overrides), "seed": trial.seed})
+
+
 def is_finished(out: Path, trial: Trial) -> bool:
     return (trial_dir(out, trial) / "policy.pt").exists()
 
@@ -87,7 +97,9 @@ def reuse_finished(out: Path, trials: list[Trial], base: dict[str, Any], sources
     """Bring into this sweep the finished trials of other experiment directories that trained exactly the
     config of one of its trials not yet started (fig4a's trials are fig4b's beta 0 / 0.3 and fig4c's O0).
     Files are hard-linked where the filesystem allows, else copied; returns the names of the trials reused."""
-    from prosthetic_grasp.experiments.config import make_config
+    if not sources:
+        return []
+    from prosthetic_grasp.experiments.training import LOCK_NAME
 
     finished: dict[str, Path] = {}
     for source in sources:
@@ -99,12 +111,12 @@ def reuse_finished(out: Path, trials: list[Trial], base: dict[str, Any], sources
         dest = trial_dir(out, t)
         if dest.exists():
             continue
-        key = _learning_config(make_config(**{**base, **dict(t.overrides), "seed": t.seed}).as_dict())
+        key = _learning_config(trial_config(t, base).as_dict())
         if key not in finished:
             continue
         tmp = dest.with_name(f".{dest.name}.reusing")
         shutil.rmtree(tmp, ignore_errors=True)
-        shutil.copytree(finished[key], tmp, copy_function=_link_or_copy, ignore=shutil.ignore_patterns("run.lock"))
+        shutil.copytree(finished[key], tmp, copy_function=_link_or_copy, ignore=shutil.ignore_patterns(LOCK_NAME))
         os.replace(tmp, dest)
         reused.append(t.name)
     return reused
@@ -112,13 +124,12 @@ def reuse_finished(out: Path, trials: list[Trial], base: dict[str, Any], sources
 
 def run_trial(out: Path, trial: Trial, base: dict[str, Any]) -> dict[str, Any]:
     """Train (or resume) one trial to its budget; returns where it ended. Runs in a worker process."""
-    from prosthetic_grasp.experiments.config import make_config
     from prosthetic_grasp.experiments.training import Trainer
 
     run_dir = trial_dir(out, trial)
     if is_finished(out, trial):
         return {"trial": trial.name, "status": "skipped"}
-    config = make_config(**{**base, **dict(trial.overrides), "seed": trial.seed})
+    config = trial_config(trial, base)
     trainer = Trainer(config, run_dir)
     resumed = trainer.resume()
     row = trainer.run(progress=False)
