@@ -387,7 +387,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 
     from prosthetic_grasp.experiments import sweeps
     from prosthetic_grasp.experiments.config import ConfigError, field_types
-    from prosthetic_grasp.experiments.sweep_statistics import figure_png, summarize
+    from prosthetic_grasp.experiments.sweep_statistics import figure_png, markdown_table, summarize
 
     if args.engine not in ENGINES:
         raise UsageError(f"unknown engine {args.engine!r}; choose one of {', '.join(ENGINES)}")
@@ -478,13 +478,14 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         from prosthetic_grasp.experiments.checkpoint import atomic_write_text
 
         atomic_write_text(out / "summary.json", json.dumps(summary, indent=1))
+        atomic_write_text(out / "summary.md", markdown_table(summary))
         figure_png(rows, settings, out / f"{args.name}.png", title=f"{args.name}: test return over seeds")
         for setting, st in summary.items():
             r = st["final_return"]
             print(f"{setting:>10}: final return mean {r['mean']:.1f} [{r['mean_ci'][0]:.1f}, {r['mean_ci'][1]:.1f}], "
                   f"IQM {r['iqm']:.1f}; episodes to 95 % success: {st['episodes_to_95']['reached']}/{st['seeds']} "
                   f"seeds, median {st['episodes_to_95']['median']}")  # fmt: skip
-    print(f"results: {out}/results.csv, {out}/summary.json, {out}/{args.name}.png")
+    print(f"results: {out}/results.csv, {out}/summary.json, {out}/summary.md, {out}/{args.name}.png")
     for r in failed:
         print(f"trial {r['trial']} failed: {r['error']}", file=sys.stderr)
     if failed:

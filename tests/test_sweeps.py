@@ -29,6 +29,8 @@ def test_tiny_sweep_writes_the_table_and_the_figure_and_resumes_without_rerunnin
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary) == {"RL", "RL+IL"}
     assert {"mean", "mean_ci", "iqm", "iqm_ci"} <= set(summary["RL"]["final_return"])
+    table = (out / "summary.md").read_text().splitlines()  # header, rule, one row per setting
+    assert len(table) == 4 and table[2].startswith("| RL | 2 |") and table[3].startswith("| RL+IL | 2 |")
     assert (out / "fig4a.png").stat().st_size > 1000
     for trial in make_trials("fig4a", 2):  # a finished trial keeps its newest checkpoint only
         assert len(list((trial_dir(out, trial) / "checkpoints").glob("ckpt_*.pt"))) == 1

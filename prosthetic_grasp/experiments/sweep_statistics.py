@@ -106,3 +106,22 @@ def figure_png(rows: list[dict[str, Any]], settings: list[str], path: Path, titl
     ax.set_title(title, fontsize=10)
     ax.legend(fontsize=8, loc="best")
     save_figure(fig, path)
+
+
+def markdown_table(summary: dict[str, dict[str, Any]]) -> str:
+    """The summary as a Markdown table: one row per setting (final return, IQM, success, episodes to 95 %)."""
+    lines = [
+        "| setting | seeds | final test return, mean [95 % CI] | IQM [95 % CI] | final test success, mean [95 % CI] "
+        "| reached 95 % | agent episodes to 95 %, median (range) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for setting, st in summary.items():
+        r, s, e = st["final_return"], st["final_success"], st["episodes_to_95"]
+        to_95 = "never" if e["median"] is None else f"{e['median']:g} ({e['min']}-{e['max']})"
+        lines.append(
+            f"| {setting} | {st['seeds']} | {r['mean']:.1f} [{r['mean_ci'][0]:.1f}, {r['mean_ci'][1]:.1f}] "
+            f"| {r['iqm']:.1f} [{r['iqm_ci'][0]:.1f}, {r['iqm_ci'][1]:.1f}] "
+            f"| {100 * s['mean']:.0f} % [{100 * s['mean_ci'][0]:.0f}, {100 * s['mean_ci'][1]:.0f}] "
+            f"| {e['reached']}/{st['seeds']} | {to_95} |"
+        )
+    return "\n".join(lines) + "\n"
