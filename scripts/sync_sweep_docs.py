@@ -12,6 +12,7 @@ their closing markers.
 from __future__ import annotations
 
 import argparse
+import csv
 import datetime
 import re
 import shutil
@@ -51,9 +52,11 @@ def main() -> int:
     shutil.copyfile(out / f"{name}.png", DOCS / "img" / f"{name}.png")
 
     trials = sweeps.make_trials(name, args.seeds)
+    with (out / "results.csv").open() as f:  # the trials the table covers, not those finished since
+        reported = {(r["setting"], int(r["seed"])) for r in csv.DictReader(f)}
     finished = defaultdict(list)
     for t in trials:
-        if not sweeps.is_finished(out, t):
+        if (t.setting, t.seed) not in reported:
             continue
         finished[t.setting].append(t.seed)
         metrics = sweeps.trial_dir(out, t) / "metrics.csv"
