@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import csv
 import datetime
+import json
 import re
 import shutil
 import sys
@@ -21,6 +22,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from prosthetic_grasp.experiments import sweeps
+from prosthetic_grasp.experiments.checkpoint import atomic_write_text
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 
@@ -36,7 +38,6 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("experiment", choices=sorted(sweeps.EXPERIMENTS))
     parser.add_argument("out", type=Path, help="the sweep's --out directory (after --report-only)")
-    parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--shared", nargs="*", default=[], metavar="SETTING",
                         help="settings whose trial metrics are not copied (e.g. 'beta=0' 'beta=0.3')")  # fmt: skip
     args = parser.parse_args()
@@ -45,13 +46,17 @@ def main() -> int:
         print(f"error: {out}/summary.md is missing; run 'prosthetic-grasp experiment {name} "
               f"--out {out} --report-only' first", file=sys.stderr)  # fmt: skip
         return 2
+    spec = json.loads((out / "sweep.json").read_text())  # written by the sweep: its experiment and seeds
+    if spec["experiment"] != name:
+        print(f"error: {out} holds a {spec['experiment']} sweep, not {name}", file=sys.stderr)
+        return 2
     data = DOCS / "data" / name
     (data / "trials").mkdir(parents=True, exist_ok=True)
     for f in ("results.csv", "summary.json", "summary.md"):
         shutil.copyfile(out / f, data / f)
     shutil.copyfile(out / f"{name}.png", DOCS / "img" / f"{name}.png")
 
-    trials = sweeps.make_trials(name, args.seeds)
+    trials = sweeps.make_trials(name, spec["seeds"])
     with (out / "results.csv").open() as f:  # the trials the table covers, not those finished since
         reported = {(r["setting"], int(r["seed"])) for r in csv.DictReader(f)}
     finished = defaultdict(list)
@@ -74,7 +79,7 @@ def main() -> int:
     doc = DOCS / "results.md"
     text = _replace_block(doc.read_text(), f"{name}-status", status)
     text = _replace_block(text, f"{name}-table", (out / "summary.md").read_text())
-    doc.write_text(text)
+    atomic_write_text(doc, text)
     print(f"{name}: {done} of {len(trials)} trials; docs/results.md, {data} and docs/img/{name}.png updated")
     return 0
 
