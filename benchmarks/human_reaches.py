@@ -13,16 +13,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 from collections import defaultdict
 from pathlib import Path
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv  # noqa: E402
+from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.experiments.config import env_options  # noqa: E402
 from prosthetic_grasp.experiments.trained_policy import TrainedPolicy  # noqa: E402
 from prosthetic_grasp.expert import ScriptedExpert  # noqa: E402

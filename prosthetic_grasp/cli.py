@@ -2,16 +2,10 @@
 
 from __future__ import annotations
 
-import os
-
-# Headless rendering: choose EGL unless the user picked a backend or has a display.
-if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
-    os.environ["MUJOCO_GL"] = "egl"
-
-import argparse  # noqa: E402
-import json  # noqa: E402
-import sys  # noqa: E402
-from collections.abc import Sequence  # noqa: E402
+import argparse
+import json
+import sys
+from collections.abc import Sequence
 
 
 class UsageError(Exception):
@@ -622,12 +616,30 @@ def _cmd_demos(args: argparse.Namespace) -> int:
     return 0
 
 
+def _doctor_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("doctor", help="what a bug report needs: versions, rendering backend, CPU (bf16, cores)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.add_argument("--no-render", action="store_true", help="skip the rendering check (a child process)")
+    p.set_defaults(func=_cmd_doctor)
+
+
+def _cmd_doctor(args: argparse.Namespace) -> int:
+    from prosthetic_grasp.system_info import format_report, report
+
+    r = report(render=not args.no_render)
+    print(json.dumps(r) if args.json else format_report(r))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
+    from prosthetic_grasp import __version__
+
     parser = OneLineErrorParser(
         prog="prosthetic-grasp",
         description="A prosthetic hand learns to grasp: environment, scripted expert, SAC + imitation learning.",
     )
+    parser.add_argument("--version", action="version", version=f"prosthetic-grasp {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=OneLineErrorParser)
     _rollout_parser(sub)
     _train_parser(sub)
@@ -636,6 +648,7 @@ def build_parser() -> argparse.ArgumentParser:
     _figure_parser(sub)
     _export_parser(sub)
     _demos_parser(sub)
+    _doctor_parser(sub)
     return parser
 
 

@@ -1,13 +1,9 @@
-"""Shared test set-up: headless rendering and small helpers."""
+"""Shared test helpers. Rendering needs no MUJOCO_GL: the package chooses a headless backend itself."""
 
-import os
+import numpy as np
+import pytest
 
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-
-from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv  # noqa: E402
+from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 
 
 def rollout(env, policy, seed):

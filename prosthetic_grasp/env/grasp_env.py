@@ -22,6 +22,7 @@ from prosthetic_grasp.env.randomization import (
     option_streams,
 )
 from prosthetic_grasp.env.reach_replay import DEFAULT_TIME_STRETCH, HumanReachTransport, yaw_quat
+from prosthetic_grasp.env.rendering import make_renderer
 from prosthetic_grasp.env.transport import (
     DELTA_FRACTION,
     MinimumJerkTransport,
@@ -498,7 +499,7 @@ class ProstheticGraspEnv(gym.Env):
             gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
             return None
         if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+            self._renderer = make_renderer(self.model, self.height, self.width)
         self._renderer.update_scene(self.data, camera=self.camera)
         return self._renderer.render()
 

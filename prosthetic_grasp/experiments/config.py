@@ -15,6 +15,7 @@ from prosthetic_grasp.env.grasp_env import ACTION_MODES, TRANSPORTS
 from prosthetic_grasp.env.human_reaches import ReachDataError, load_reaches, select_reaches
 from prosthetic_grasp.env.observations import OBS_SETS
 from prosthetic_grasp.env.randomization import DomainRandomization
+from prosthetic_grasp.system_info import bf16_supported
 
 
 class ConfigError(ValueError):
@@ -192,17 +193,6 @@ def make_config(preset: str = "paper", **overrides: Any) -> TrainConfig:
     config = TrainConfig(**values)
     validate(config)
     return config
-
-
-@cache
-def bf16_supported() -> bool:
-    """Whether this CPU multiplies bfloat16 natively (the avx512_bf16 or amx_bf16 flag of /proc/cpuinfo)."""
-    try:
-        with open("/proc/cpuinfo") as f:
-            flags = next((line for line in f if line.startswith("flags")), "").split()
-    except OSError:
-        return False
-    return "avx512_bf16" in flags or "amx_bf16" in flags
 
 
 def _check_dataset(c: TrainConfig) -> None:

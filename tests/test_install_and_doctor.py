@@ -1,0 +1,80 @@
+"""The install's promises: the lock covers the tested set, --version and doctor report what a bug report needs,
+and rendering works headless with MUJOCO_GL unset."""
+
+import json
+import os
+import subprocess
+import sys
+from importlib import metadata
+from pathlib import Path
+
+import pytest
+
+from prosthetic_grasp import __version__
+from prosthetic_grasp.cli import main
+from prosthetic_grasp.system_info import LOCK_FILE, lock_differences
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _pins() -> dict[str, str]:
+    sys.path.insert(0, str(ROOT / "scripts"))
+    try:
+        from check_drift import parse_pins
+    finally:
+        sys.path.pop(0)
+    return parse_pins(LOCK_FILE.read_text().splitlines())
+
+
+def test_lock_pins_every_direct_dependency_of_the_test_environment():
+    pins = _pins()
+    requirements = metadata.requires("prosthetic-grasp") or []
+    for req in requirements:
+        name = req.split(";")[0].split("[")[0].split("<")[0].split(">")[0].split("=")[0].split("!")[0].strip()
+        assert name.lower().replace("_", "-") in pins, f"{name} is a dependency but constraints.txt does not lock it"
+    assert pins["torch"] == "2.13.0"
+
+
+def test_installed_environment_matches_the_lock():
+    # CI installs with the lock: every locked package that is installed has the locked version.
+    if os.environ.get("CI") != "true":
+        pytest.skip("only meaningful in an environment installed from the lock (CI)")
+    assert lock_differences() == []
+
+
+def test_version_flag(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--version"])
+    assert exit_info.value.code == 0
+    assert capsys.readouterr().out.strip() == f"prosthetic-grasp {__version__}"
+    assert __version__ == metadata.version("prosthetic-grasp")
+
+
+def test_doctor_reports_versions_backend_cpu(capsys):
+    assert main(["doctor", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["packages"]["mujoco"] == metadata.version("mujoco")
+    assert report["packages"]["torch"] == metadata.version("torch")
+    assert report["python"].count(".") == 2
+    assert report["cores"] >= 1 and isinstance(report["bf16"], bool)
+    assert report["rendering"]["renders"], report["rendering"]
+    assert main(["doctor"]) == 0
+    text = capsys.readouterr().out
+    assert "mujoco" in text and "rendering" in text and "bf16" in text
+
+
+@pytest.mark.parametrize("import_mujoco_first", [False, True])
+def test_render_works_with_mujoco_gl_unset(import_mujoco_first):
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY",
+                                                            "PYOPENGL_PLATFORM")}  # fmt: skip
+    code = (
+        ("import mujoco\n" if import_mujoco_first else "")
+        + "import gymnasium as gym, prosthetic_grasp\n"
+        "env = gym.make('ProstheticGrasp-v0', render_mode='rgb_array', width=64, height=48)\n"
+        "env.reset(seed=0)\n"
+        "frame = env.render()\n"
+        "print(frame.shape, int(frame.std() > 1))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split() == ["(48,", "64,", "3)", "1"]
