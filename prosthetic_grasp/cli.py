@@ -6,6 +6,10 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from prosthetic_grasp.env.options import EnvOptions
 
 
 class UsageError(Exception):
@@ -32,41 +36,51 @@ def _positive_int(text: str) -> int:
     return value
 
 
-def _add_transport_flags(p: argparse.ArgumentParser, note: str) -> None:
-    """The options that choose how the human carries the hand; each left out keeps `note`'s default."""
-    p.add_argument("--transport", default=None, help=f"min_jerk (the paper's model) or human (recordings); {note}")
-    p.add_argument("--reaches", default=None, metavar="DIR", help="directory of recorded reaches (default: shipped)")
-    p.add_argument("--subjects", default=None, help="comma-separated subjects to draw, e.g. 01,02 (default: all)")
-    p.add_argument("--start-styles", default=None, help="comma-separated start styles, e.g. fl,nr (default: all)")
-    p.add_argument("--reach-ids", default=None, help="comma-separated recording names, e.g. 01_fl_01")
-    p.add_argument("--time-stretch", type=float, default=None, help="factor on recorded time (default 2.5)")
-    p.add_argument("--plane-offset", type=float, default=None, help="grasp point offset U(-v, v) in x, y (m)")
+def _range(text: str) -> tuple[float, float]:
+    try:
+        low, high = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected LOW,HIGH, got {text!r}") from None
+    return low, high
 
 
-def _env_options(args: argparse.Namespace, base: dict) -> dict:
-    """Environment options: `base` (a run's config, or defaults) with the transport flags given on top."""
-    from prosthetic_grasp.experiments.config import TRANSPORT_FIELDS, env_options
+def _add_env_flags(p: argparse.ArgumentParser, defaults: str) -> None:
+    """One flag per environment option (env/options.py); each left out keeps the option's `defaults`."""
+    from dataclasses import fields
 
-    options = env_options(base)
-    given = {}
-    for name in TRANSPORT_FIELDS:
-        value = getattr(args, name, None)
-        if value is not None:
-            given[name] = options[name] = (value or None) if isinstance(value, str) else value
-    if options["transport"] != "human":
-        for name in ("reaches", "subjects", "start_styles", "reach_ids"):
-            if given.get(name):
-                raise UsageError(f"--{name.replace('_', '-')} needs --transport human")
-            options[name] = None  # a human-reach run evaluated on the model: its selection does not apply
-    return options
+    from prosthetic_grasp.env.options import EnvOptions
+
+    group = p.add_argument_group(f"environment options (left out: {defaults})")
+    for f in fields(EnvOptions):
+        meta = f.metadata
+        unit = f", {meta['unit']}" if meta["unit"] else ""
+        kind, metavar = (_range, "LOW,HIGH") if isinstance(f.default, tuple) else (type(f.default), None)
+        shown = ",".join(f"{v:g}" for v in f.default) if isinstance(f.default, tuple) else f.default
+        group.add_argument("--" + f.name.replace("_", "-"), type=kind, default=None, metavar=metavar,
+                           help=f"{meta['help']}{unit} [default: {shown!r}]")  # fmt: skip
 
 
-def _make_env(options: dict, **kwargs):
+def _env_options(args: argparse.Namespace, base: EnvOptions | None = None) -> EnvOptions:
+    """`base` (a run's options, or the defaults) with the environment flags given on top."""
+    from prosthetic_grasp.env.options import OPTION_NAMES, EnvOptionError, EnvOptions
+
+    given = {name: getattr(args, name) for name in OPTION_NAMES if getattr(args, name, None) is not None}
+    try:
+        return (base or EnvOptions()).override(**given)
+    except EnvOptionError as exc:
+        message = str(exc).replace("transport='human'", "--transport human")
+        first = message.split(" ", 1)[0]
+        if first in OPTION_NAMES:  # name the flag the user typed
+            message = "--" + first.replace("_", "-") + message[len(first) :]
+        raise UsageError(message) from None
+
+
+def _make_env(options: EnvOptions, **kwargs):
     """The environment, with a bad option reported as a usage error."""
     from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 
     try:
-        return ProstheticGraspEnv(**options, **kwargs)
+        return ProstheticGraspEnv(options, **kwargs)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
 
@@ -76,13 +90,11 @@ def _rollout_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--policy", choices=ROLLOUT_POLICIES, default="expert", help="which policy acts")
     p.add_argument("--episodes", type=_positive_int, default=10, help="number of episodes")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode (then seed+1, ...)")
-    p.add_argument("--obs-set", default="O0", help="observation set O0..O5")
-    p.add_argument("--action-mode", default="synergy", help="synergy (1 command) or fingers (5)")
     p.add_argument("--video", default=None, help="write the first --video-episodes episodes to this .mp4/.gif")
     p.add_argument("--video-episodes", type=_positive_int, default=3, help="episodes in the video")
     p.add_argument("--frames", default=None, help="write four frames of a successful grasp to this .png")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
-    _add_transport_flags(p, "default min_jerk")
+    _add_env_flags(p, "the paper's world")
     p.set_defaults(func=_cmd_rollout)
 
 
@@ -94,7 +106,7 @@ def _cmd_rollout(args: argparse.Namespace) -> int:
         if value is not None and not value.lower().endswith(suffixes):
             raise UsageError(f"{flag} {value!r} must end in {' or '.join(suffixes)}")
     render = args.video is not None or args.frames is not None
-    options = _env_options(args, {"obs_set": args.obs_set, "action_mode": args.action_mode})
+    options = _env_options(args)
     env = _make_env(options, render_mode="rgb_array" if render else None)
     n_act = env.action_space.shape[0]
     policy = {
@@ -153,84 +165,51 @@ def _train_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default=None, help="run directory (default runs/<preset>-<obs_set>-beta<beta>-seed<seed>)")
     p.add_argument("--resume", default=None, metavar="RUN_DIR", help="continue a run from its newest valid checkpoint")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    docs, types = field_docs(), field_types()
-    defaults = TrainConfig()
-    for name in docs:
+    types, defaults = field_types(), TrainConfig()
+    group = p.add_argument_group("learning settings (left out: the preset's)")
+    for name, doc in field_docs().items():
         kind = types[name]
-        default = getattr(defaults, name)
         extra = f" (choices: {', '.join(PRESETS)})" if name == "preset" else ""
-        help_text = f"{docs[name]}{extra} [default: {default}]"
+        help_text = f"{doc}{extra} [default: {getattr(defaults, name)}]"
         flag = "--" + name.replace("_", "-")
         if kind is bool:
-            p.add_argument(flag, type=_parse_bool, nargs="?", const=True, default=None, help=help_text)
+            group.add_argument(flag, type=_parse_bool, nargs="?", const=True, default=None, help=help_text)
         else:
-            p.add_argument(flag, type=kind, default=None, help=help_text, metavar=name.upper())
+            group.add_argument(flag, type=kind, default=None, help=help_text, metavar=name.upper())
+    _add_env_flags(p, "the paper's world")
     p.set_defaults(func=_cmd_train)
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from prosthetic_grasp.experiments.config import ConfigError, TrainConfig, field_docs, make_config
-    from prosthetic_grasp.experiments.training import Trainer
-
-    overrides = {name: getattr(args, name) for name in field_docs() if getattr(args, name) is not None}
-    if args.resume is not None:
-        run_dir = Path(args.resume)
-        config_file = run_dir / "config.json"
-        if not config_file.exists():
-            raise UsageError(f"--resume {str(run_dir)!r}: no config.json there; is it a run directory?")
-        changed = sorted(set(overrides) - {"episodes", "frames"})
-        if changed:
-            raise UsageError(f"--resume keeps the run's saved config; drop --{changed[0].replace('_', '-')}")
-        saved = json.loads(config_file.read_text())
-        if "frames" in overrides:
-            saved["episodes"], saved["frames"] = None, overrides["frames"]
-        elif "episodes" in overrides:
-            saved["episodes"], saved["frames"] = overrides["episodes"], None
-        try:
-            config = TrainConfig(**saved)
-            make_config(**{k: v for k, v in saved.items()})  # validates the saved values
-        except (ConfigError, TypeError) as exc:
-            raise UsageError(f"{config_file}: {exc}") from None
-    else:
-        try:
-            config = make_config(**overrides)
-        except ConfigError as exc:
-            raise UsageError(str(exc)) from None
-        default_name = f"{config.preset}-{config.obs_set}-beta{config.beta:g}-seed{config.seed}"
-        run_dir = Path(args.out) if args.out else Path("runs") / default_name
-        if run_dir.exists() and any(run_dir.iterdir()):
-            raise UsageError(
-                f"run directory {str(run_dir)!r} already holds files; continue it with --resume {run_dir} "
-                "or choose another --out"
-            )
-    if args.resume is None:  # the run directory exists from the first moment, so --resume always finds it
-        from prosthetic_grasp.experiments.checkpoint import atomic_write_text
-
-        atomic_write_text(run_dir / "config.json", json.dumps(config.as_dict(), indent=1))
-    from prosthetic_grasp.experiments.training import RunInUseError
-
-    trainer = Trainer(config, run_dir)
-    try:
-        trainer.lock()
-    except RunInUseError as exc:
-        raise UsageError(str(exc)) from None
-    if args.resume is not None:
-        if trainer.resume():
-            print(f"resuming {run_dir} at {trainer.frames} frames, {trainer.agent_stream.episodes} episodes",
-                  file=sys.stderr)  # fmt: skip
-        else:
-            print(f"no valid checkpoint in {run_dir}: starting it from the beginning", file=sys.stderr)
     from prosthetic_grasp.agent.sac import TrainingDivergedError
     from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError
+    from prosthetic_grasp.env.options import OPTION_NAMES
+    from prosthetic_grasp.experiments.config import ConfigError, field_docs, make_config
+    from prosthetic_grasp.experiments.training import RunDirError, RunInUseError, resume_run, start_run
 
+    names = [*field_docs(), *OPTION_NAMES]
+    overrides = {name: getattr(args, name) for name in names if getattr(args, name) is not None}
     try:
+        if args.resume is not None:
+            changed = sorted(set(overrides) - {"episodes", "frames"})
+            if changed:
+                raise UsageError(f"--resume keeps the run's saved config; drop --{changed[0].replace('_', '-')}")
+            trainer, resumed = resume_run(Path(args.resume), overrides.get("episodes"), overrides.get("frames"))
+            print(f"resuming {trainer.run_dir} at {trainer.frames} frames, {trainer.agent_stream.episodes} episodes"
+                  if resumed else f"no valid checkpoint in {trainer.run_dir}: starting it from the beginning",
+                  file=sys.stderr)  # fmt: skip
+        else:
+            trainer = start_run(make_config(**overrides), Path(args.out) if args.out else None)
         row = trainer.run(progress=not args.no_progress)
+    except (ConfigError, RunDirError, RunInUseError) as exc:
+        raise UsageError(str(exc)) from None
     except (TrainingDivergedError, PhysicsDivergenceError) as exc:
-        print(f"prosthetic-grasp train: stopped: {exc}; the checkpoints in {run_dir}/checkpoints are kept",
+        print(f"prosthetic-grasp train: stopped: {exc}; the checkpoints in {trainer.run_dir}/checkpoints are kept",
               file=sys.stderr)  # fmt: skip
         return 1
+    run_dir = trainer.run_dir
     print(
         f"run {run_dir}: {row['agent_episodes']} agent episodes, {row['frames']} frames, "
         f"test return {row['test_return']:.1f}, test success {row['test_success']:.0%}, "
@@ -238,6 +217,23 @@ def _cmd_train(args: argparse.Namespace) -> int:
     )
     print(f"files: {run_dir}/policy.pt, best_policy.pt, metrics.csv, learning_curve.png, checkpoints/, tensorboard/")
     return 0
+
+
+def _load_policy(run_dir: str, checkpoint: str):
+    """A run's policy (experiments.trained_policy.load_run_policy), a missing or damaged file as a usage error."""
+    from prosthetic_grasp.experiments.checkpoint import CorruptCheckpointError
+    from prosthetic_grasp.experiments.trained_policy import load_run_policy
+
+    try:
+        return load_run_policy(run_dir, checkpoint)
+    except (FileNotFoundError, CorruptCheckpointError) as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _add_checkpoint_flag(p: argparse.ArgumentParser) -> None:
+    from prosthetic_grasp.experiments.trained_policy import CHECKPOINT_CHOICES
+
+    p.add_argument("--checkpoint", default="final", help=f"which policy: {CHECKPOINT_CHOICES}")
 
 
 def _evaluate_parser(sub: argparse._SubParsersAction) -> None:
@@ -250,8 +246,7 @@ def _evaluate_parser(sub: argparse._SubParsersAction) -> None:
         help="number of episodes (default 100; with --robustness, per cell and policy, default 30)",
     )
     p.add_argument("--seed", type=int, default=50_000_000, help="seed of the first episode (fresh by default)")
-    p.add_argument("--checkpoint", default=None,
-                   help="'best' for best_policy.pt, or a checkpoint file; default the final policy.pt")  # fmt: skip
+    _add_checkpoint_flag(p)
     p.add_argument("--video", default=None, help="write the first --video-episodes episodes to this .mp4/.gif")
     p.add_argument("--video-episodes", type=_positive_int, default=3, help="episodes in the video")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
@@ -262,33 +257,22 @@ def _evaluate_parser(sub: argparse._SubParsersAction) -> None:
         "writes RUN_DIR/robustness.json and robustness.png",
     )
     p.add_argument("--families", default=None, help="with --robustness: comma-separated families (default all)")
-    _add_transport_flags(p, "default: the run's own")
+    _add_env_flags(p, "the run's own")
     p.set_defaults(func=_cmd_evaluate)
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from prosthetic_grasp.experiments.checkpoint import CorruptCheckpointError
     from prosthetic_grasp.experiments.rollout import run_episodes, write_video
-    from prosthetic_grasp.experiments.trained_policy import TrainedPolicy
+    from prosthetic_grasp.experiments.trained_policy import run_policy_file
 
     run_dir = Path(args.run_dir)
-    if args.checkpoint is None:
-        policy_file = run_dir / "policy.pt"
-    elif args.checkpoint == "best":
-        policy_file = run_dir / "best_policy.pt"
-    else:
-        policy_file = Path(args.checkpoint)
-    if not policy_file.exists():
-        raise UsageError(f"{policy_file} does not exist; train first or pass --checkpoint with a checkpoint file")
     if args.video is not None and not args.video.lower().endswith((".mp4", ".gif")):
         raise UsageError(f"--video {args.video!r} must end in .mp4 or .gif")
-    try:
-        policy = TrainedPolicy.from_file(policy_file)
-    except CorruptCheckpointError as exc:
-        raise UsageError(str(exc)) from None
-    options = _env_options(args, policy.config)
+    policy = _load_policy(args.run_dir, args.checkpoint)
+    policy_file = run_policy_file(run_dir, args.checkpoint)
+    options = _env_options(args, policy.env_options)
     if args.robustness:
         return _robustness(args, run_dir, policy, options)
     if args.families is not None:
@@ -301,8 +285,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         write_video([f for e in summary.episodes[:n_render] for f in e.frames], args.video)
     env.close()
     result = {k: summary.as_dict()[k] for k in ("success_rate", "mean_return", "episodes")}
-    result["transport"] = options["transport"]
-    if options["transport"] == "human":
+    result["transport"] = options.transport
+    if options.transport == "human":
         result["reaches"] = [r.name for r in env.reaches] if len(env.reaches) <= 16 else len(env.reaches)
         result["subjects"] = sorted({r.subject for r in env.reaches})
     if args.json:
@@ -327,8 +311,8 @@ def _robustness(args: argparse.Namespace, run_dir, policy, options: dict) -> int
     if args.video:
         raise UsageError("--video and --robustness cannot be combined")
     try:
-        families = (check_families([f.strip() for f in args.families.split(",") if f.strip()], options["transport"])
-                    if args.families else families_for(options["transport"]))  # fmt: skip
+        families = (check_families([f.strip() for f in args.families.split(",") if f.strip()], options.transport)
+                    if args.families else families_for(options.transport))  # fmt: skip
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     _make_env(options).close()  # a bad option fails here, before any episode
@@ -403,8 +387,13 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
                 _probe(args.address)
             except RayEngineError as exc:
                 raise UsageError(str(exc)) from None
+    from dataclasses import fields
+
+    from prosthetic_grasp.env.options import EnvOptions
+
     base: dict = {}
-    types = field_types()
+    types = {**field_types(), **{f.name: _range if isinstance(f.default, tuple) else type(f.default)
+                                 for f in fields(EnvOptions)}}  # fmt: skip
     for item in args.set:
         key, sep, value = item.partition("=")
         if not sep or key not in types:
@@ -496,26 +485,11 @@ def _figure_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("figure", help="Fig. 2 (frames of a grasp) or Fig. 3 (state space) from a trained run")
     p.add_argument("kind", choices=FIGURES, help="frames: four frames of a successful grasp; state-space: h vs d")
     p.add_argument("run_dir", metavar="RUN_DIR", help="a run directory written by 'train'")
-    p.add_argument("--checkpoint", default="best", help="'best' (default), 'final', or a checkpoint file")
+    _add_checkpoint_flag(p)
     p.add_argument("--episodes", type=_positive_int, default=10, help="state-space: episodes of each policy")
     p.add_argument("--seed", type=int, default=60_000_000, help="seed of the first episode")
     p.add_argument("--out", default=None, help="PNG to write (default RUN_DIR/fig2_frames.png or fig3_state_space.png)")
     p.set_defaults(func=_cmd_figure)
-
-
-def _load_run_policy(run_dir, checkpoint: str):
-    from pathlib import Path
-
-    from prosthetic_grasp.experiments.checkpoint import CorruptCheckpointError
-    from prosthetic_grasp.experiments.trained_policy import TrainedPolicy
-
-    path = {"best": run_dir / "best_policy.pt", "final": run_dir / "policy.pt"}.get(checkpoint, Path(checkpoint))
-    if not path.exists():
-        raise UsageError(f"{path} does not exist; train first, or pass --checkpoint final|best|FILE")
-    try:
-        return TrainedPolicy.from_file(path)
-    except CorruptCheckpointError as exc:
-        raise UsageError(str(exc)) from None
 
 
 def _cmd_figure(args: argparse.Namespace) -> int:
@@ -528,11 +502,10 @@ def _cmd_figure(args: argparse.Namespace) -> int:
     run_dir = Path(args.run_dir)
     if args.out is not None and not args.out.lower().endswith(".png"):
         raise UsageError(f"--out {args.out!r} must end in .png")
-    policy = _load_run_policy(run_dir, args.checkpoint)
-    cfg = policy.config
+    policy = _load_policy(args.run_dir, args.checkpoint)
     if args.kind == "frames":
         out = Path(args.out or run_dir / "fig2_frames.png")
-        env = _make_env(_env_options(args, cfg), render_mode="rgb_array")
+        env = _make_env(_env_options(args, policy.env_options), render_mode="rgb_array")
         for i in range(20):  # the first successful episode; rendering only that one
             if run_episode(env, policy, args.seed + i).success:
                 write_frame_strip(run_episode(env, policy, args.seed + i, render=True).frames, out)
@@ -543,7 +516,7 @@ def _cmd_figure(args: argparse.Namespace) -> int:
         env.close()
     else:
         out = Path(args.out or run_dir / "fig3_state_space.png")
-        env = _make_env(_env_options(args, cfg))
+        env = _make_env(_env_options(args, policy.env_options))
         expert = ScriptedExpert(n_actions=env.action_space.shape[0])
         groups = {
             "expert": run_episodes(env, expert, args.episodes, args.seed, description="expert").episodes,
@@ -559,7 +532,7 @@ def _export_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("run_dir", metavar="RUN_DIR", help="a run directory written by 'train'")
     p.add_argument("--format", required=True, help="onnx (for prosthetic_grasp.runtime.GraspController) or torchscript")
     p.add_argument("--out", required=True, metavar="FILE", help="file to write (.onnx or .pt)")
-    p.add_argument("--checkpoint", default="best", help="'best' (default), 'final', or a checkpoint file")
+    _add_checkpoint_flag(p)
     p.set_defaults(func=_cmd_export)
 
 
@@ -574,7 +547,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     if not args.out.endswith(FORMATS[args.format]):
         raise UsageError(f"--out {args.out!r} must end in {FORMATS[args.format]} for --format {args.format}")
     run_dir = Path(args.run_dir)
-    policy = _load_run_policy(run_dir, args.checkpoint)
+    policy = _load_policy(args.run_dir, args.checkpoint)
     out = export_policy(policy, args.format, args.out, source=f"{run_dir} ({args.checkpoint})")
     print(f"exported {args.format}: {out} ({policy.n_obs} measurements -> {policy.n_act} command)")
     return 0
@@ -587,9 +560,7 @@ def _demos_parser(sub: argparse._SubParsersAction) -> None:
         "--out", required=True, metavar="DIR", help="datasets root; the dataset goes to DIR/prosthetic-grasp/"
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode (then seed+1, ...)")
-    p.add_argument("--obs-set", default="O0", help="observation set O0..O5")
-    p.add_argument("--action-mode", default="synergy", help="synergy (1 command) or fingers (5)")
-    _add_transport_flags(p, "default min_jerk")
+    _add_env_flags(p, "the paper's world")
     p.set_defaults(func=_cmd_demos)
 
 
@@ -600,9 +571,8 @@ def _cmd_demos(args: argparse.Namespace) -> int:
         raise UsageError("demos needs minari: pip install 'prosthetic-grasp[demos]'")
     from prosthetic_grasp.experiments.demos import record_demos
 
-    options = _env_options(args, {"obs_set": args.obs_set, "action_mode": args.action_mode})
+    options = _env_options(args)
     _make_env(options).close()  # a bad option fails here, before any episode
-    options.pop("randomization")
     try:
         path = record_demos(args.out, args.episodes, args.seed, options)
     except FileExistsError as exc:

@@ -7,6 +7,7 @@ import pytest
 
 from prosthetic_grasp.cli import main
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.config import make_config
 from prosthetic_grasp.experiments.demos import demo_transitions, open_dataset, record_demos
 from prosthetic_grasp.experiments.robustness import GRID, robustness_grid
@@ -20,7 +21,7 @@ TINY = {"frames": 400, "learning_starts": 200, "epoch_frames": 200, "test_every_
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory):
     root = tmp_path_factory.mktemp("demos")
-    return record_demos(root, 3, 40, {"obs_set": "O0"}, progress=False)
+    return record_demos(root, 3, 40, EnvOptions(obs_set="O0"), progress=False)
 
 
 def test_dataset_holds_the_experts_episodes_and_metadata(dataset):
@@ -71,7 +72,7 @@ def test_demos_cli_and_bad_input(tmp_path, capsys):
 
 
 def test_robustness_grid_measures_both_policies_on_the_same_seeds():
-    rows = robustness_grid({"obs_set": "O5"}, {"expert": lambda n: ScriptedExpert(n_actions=n)}, 2, 7,
+    rows = robustness_grid(EnvOptions(obs_set="O5"), {"expert": lambda n: ScriptedExpert(n_actions=n)}, 2, 7,
                            families=["actuator_strength", "object_mass"], progress=False)  # fmt: skip
     assert [(r["family"], r["level"]) for r in rows] == [("nominal", 0)] + [
         (f, lv) for f in ("actuator_strength", "object_mass") for lv in (1, 2, 3)

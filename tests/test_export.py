@@ -42,7 +42,8 @@ def run_dir(tmp_path_factory):
     norm = ObservationNormalizer(obs.shape[1])
     norm.update(obs)
     d = tmp_path_factory.mktemp("run")
-    torch.save(policy_payload(policy.state_dict(), norm, TrainConfig().as_dict()), d / "best_policy.pt")
+    for name in ("policy.pt", "best_policy.pt"):
+        torch.save(policy_payload(policy.state_dict(), norm, TrainConfig().as_dict()), d / name)
     return d
 
 
@@ -107,7 +108,7 @@ def test_cli_export_and_bad_input(run_dir, tmp_path, capsys):
     for args, needle in (
         (["--format", "tflite", "--out", "x.tflite"], "unknown export format 'tflite'"),
         (["--format", "onnx", "--out", "x.pt"], "must end in .onnx"),
-        (["--format", "torchscript", "--out", "x.pt", "--checkpoint", "final"], "policy.pt does not exist"),
+        (["--format", "torchscript", "--out", "x.pt", "--checkpoint", "missing.pt"], "missing.pt does not exist"),
     ):
         assert main(["export", str(run_dir), *args]) == 2
         err = capsys.readouterr().err.strip()

@@ -58,9 +58,9 @@ def test_docstring_numbers_are_pinned():
     env = ProstheticGraspEnv()
     assert f"after {env.max_episode_steps} control steps" in doc
     assert "largest return of an episode is 43" in doc
-    assert f"U({env.start_radius[0]:.2f}, {env.start_radius[1]:.2f})" in doc
-    assert "0.5 cm" in doc and f"{env.drop_tolerance * 100:.1f} cm" == "0.5 cm"
-    assert "12.5 cm" in doc and env.lift_threshold == pytest.approx(0.125)
+    assert f"U({env.options.start_radius[0]:.2f}, {env.options.start_radius[1]:.2f})" in doc
+    assert "0.5 cm" in doc and f"{env.options.drop_tolerance * 100:.1f} cm" == "0.5 cm"
+    assert "12.5 cm" in doc and env.options.lift_threshold == pytest.approx(0.125)
     assert ProstheticGraspEnv(action_mode="fingers").action_space.shape == (5,)
     assert env.action_space.shape == (1,)
 
@@ -124,7 +124,7 @@ def test_reward_counts_lifted_steps_and_success_needs_the_object_held(env):
     while not done:
         obs, reward, term, trunc, info = env.step(expert(obs, info))
         assert reward in (0.0, 1.0)
-        assert reward == float(info["object_height"] >= env.lift_threshold)
+        assert reward == float(info["object_height"] >= env.options.lift_threshold)
         total += reward
         lifted_steps += info["lifted"]
         done = term or trunc
@@ -135,7 +135,7 @@ def test_reward_counts_lifted_steps_and_success_needs_the_object_held(env):
 def test_knocking_the_object_over_terminates_without_success(env):
     total, info, steps, terminated = rollout(env, lambda o, i: np.ones(1), seed=0)  # always close
     assert terminated and steps < env.max_episode_steps
-    assert info["object_height"] < -env.drop_tolerance
+    assert info["object_height"] < -env.options.drop_tolerance
     assert total == 0 and not info["is_success"]
 
 
@@ -240,23 +240,3 @@ def test_physics_divergence_raises_a_named_error(env):
     with pytest.raises(PhysicsDivergenceError):
         for _ in range(5):
             env.step(np.zeros(1))
-
-
-def test_an_environment_pickled_by_an_older_version_continues_identically():
-    """Checkpoints written before recorded reaches and randomization existed lack their attributes."""
-    env = ProstheticGraspEnv()
-    env.reset(seed=4)
-    for _ in range(30):
-        env.step(np.array([0.2], np.float32))
-    state = env.__getstate__()
-    for key in ("_act_force", "_act_gain", "_object_body", "_object_defaults", "_reach_selection", "_rest_height",
-                "_sensed", "_streams", "current_reach", "episode_steps", "plane_offset", "randomization", "reaches",
-                "time_stretch", "transport_kind", "world"):  # fmt: skip
-        del state[key]
-    old = pickle.loads(pickle.dumps(env))
-    old_style = ProstheticGraspEnv.__new__(ProstheticGraspEnv)
-    old_style.__setstate__(pickle.loads(pickle.dumps(state)))
-    for _ in range(40):
-        a, b = old.step(np.array([0.5], np.float32)), old_style.step(np.array([0.5], np.float32))
-        np.testing.assert_array_equal(a[0], b[0])
-        assert a[1:4] == b[1:4]

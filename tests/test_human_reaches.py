@@ -213,7 +213,7 @@ def test_episode_ends_with_the_recording_and_reward_keeps_its_meaning():
 
 
 def test_human_options_are_refused_with_the_model_transport():
-    with pytest.raises(ValueError, match="need transport='human'"):
+    with pytest.raises(ValueError, match="subjects needs transport='human'"):
         ProstheticGraspEnv(subjects="01")
     with pytest.raises(ValueError, match="unknown transport"):
         ProstheticGraspEnv(transport="robot")

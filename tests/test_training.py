@@ -123,7 +123,8 @@ def test_training_process_killed_at_a_random_moment_resumes_and_matches(tmp_path
     [
         (["--beta", "1.5"], "beta=1.5"),
         (["--beta", "-0.1"], "beta=-0.1"),
-        (["--obs-set", "O9"], "obs_set='O9'"),
+        (["--obs-set", "O9"], "unknown obs_set 'O9'; choose one of O0"),
+        (["--start-radius", "0.4,0.3"], "start_radius=(0.4, 0.3) must be a (low, high) pair"),
         (["--preset", "turbo"], "unknown preset 'turbo'"),
         (["--lr", "0"], "lr=0.0"),
         (["--lr=-1e-3"], "lr=-0.001"),
@@ -221,3 +222,40 @@ def test_a_run_directory_is_trained_by_one_process_at_a_time(tmp_path, capsys):
     assert len(proc.stderr.strip().splitlines()) == 1
     first.unlock()  # as at the end of its run, or of its process
     assert second.resume() is False
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "prosthetic_grasp.cli", *args], capture_output=True, text=True)
+
+
+def test_out_that_is_a_file_is_one_line_exit_2(tmp_path):
+    target = tmp_path / "notes.txt"
+    target.write_text("keep me")
+    proc = _cli("train", "--out", str(target), "--frames", "10")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "is a file; choose another --out" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert target.read_text() == "keep me"
+
+
+def test_resume_with_a_broken_config_json_is_one_line_exit_2(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text('{"seed": 0,')
+    proc = _cli("train", "--resume", str(run))
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "config.json is not a readable JSON config" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert (run / "config.json").read_text() == '{"seed": 0,'
+
+
+def test_a_checkpoint_path_that_is_a_directory_is_skipped_with_a_warning(tmp_path, capsys):
+    t = Trainer(make_config(seed=0, **TINY), tmp_path / "run")
+    t.run(progress=False)
+    newest = sorted((tmp_path / "run" / "checkpoints").glob("ckpt_*.pt"))[-1]
+    bogus = newest.with_name("ckpt_9999999999.pt")
+    bogus.mkdir()
+    (bogus.with_suffix(".json")).write_text("{}")
+    again = Trainer(make_config(seed=0, **TINY), tmp_path / "run")
+    assert again.resume()
+    err = capsys.readouterr().err
+    assert "corrupt checkpoint skipped" in err and "not a file" in err
+    assert again.frames == t.frames

@@ -54,15 +54,6 @@ def test_matrices_are_the_papers_controller():
     assert min_jerk_profile(0.5) == pytest.approx(0.5)
 
 
-def test_state_round_trip_continues_identically():
-    a, b = _reach(0.3), _reach(0.3)
-    for _ in range(77):
-        a.step()
-    b.set_state(a.get_state())
-    for _ in range(100):
-        np.testing.assert_array_equal(a.step(), b.step())
-
-
 @pytest.mark.parametrize(
     "kwargs",
     [

@@ -30,6 +30,12 @@ class RunningMeanStd:
         self.mean, self.var, self.count = np.array(state["mean"]), np.array(state["var"]), float(state["count"])
 
 
+def normalize(obs: np.ndarray, mean: np.ndarray, inv_std: np.ndarray, clip: float) -> np.ndarray:
+    """(obs - mean) * inv_std clipped to +-clip, as float32: the one definition training, a trained policy and
+    its exports use (export.py and runtime.py compute the same in their own graph; tests hold them to this)."""
+    return np.clip((obs - mean) * inv_std, -clip, clip).astype(np.float32)
+
+
 class ObservationNormalizer:
     """(obs - mean) / std clipped to +-clip; statistics grow with every collected observation."""
 
@@ -53,7 +59,7 @@ class ObservationNormalizer:
         if not self.enabled:
             return obs.astype(np.float32, copy=False)
         mean, inv_std = self.scale()
-        return np.clip((obs - mean) * inv_std, -self.clip, self.clip).astype(np.float32)
+        return normalize(obs, mean, inv_std, self.clip)
 
     def state_dict(self) -> dict:
         return {"rms": self.rms.state_dict(), "clip": self.clip, "enabled": self.enabled}

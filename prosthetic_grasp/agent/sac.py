@@ -11,7 +11,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-from torch import nn
 
 from prosthetic_grasp.agent.networks import QNetwork, TanhGaussianPolicy, ValueNetwork
 from prosthetic_grasp.agent.replay_buffer import Batch
@@ -173,7 +172,3 @@ class SAC(ActingAgent):
         self.updates = int(state["updates"])
         self.generator.set_state(state["generator"])
 
-
-def count_parameters(module: nn.Module) -> int:
-    """Number of trainable parameters."""
-    return sum(p.numel() for p in module.parameters() if p.requires_grad)

@@ -12,16 +12,16 @@ import numpy as np
 from gymnasium import spaces
 
 from prosthetic_grasp.env import hand_constants as hc
-from prosthetic_grasp.env.human_reaches import HumanReach, load_reaches, select_reaches
-from prosthetic_grasp.env.observations import ELEMENT_BOUNDS, ELEMENT_SIZES, validate_obs_set
+from prosthetic_grasp.env.human_reaches import HumanReach
+from prosthetic_grasp.env.observations import ELEMENT_BOUNDS, ELEMENT_SIZES, OBS_SETS
+from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.env.randomization import (
-    DomainRandomization,
     ObjectDefaults,
     apply_actuator_strength,
     apply_object,
     option_streams,
 )
-from prosthetic_grasp.env.reach_replay import DEFAULT_TIME_STRETCH, HumanReachTransport, yaw_quat
+from prosthetic_grasp.env.reach_replay import HumanReachTransport, yaw_quat
 from prosthetic_grasp.env.rendering import make_renderer
 from prosthetic_grasp.env.transport import (
     DELTA_FRACTION,
@@ -33,30 +33,11 @@ from prosthetic_grasp.env.transport import (
 )
 
 MIN_GRASP_HEIGHT: float = 0.05  # (m) palm centre at the grasp point, at least (palm half height 0.045 m).
-MIN_JERK_ONLY: tuple[str, ...] = ("transport_duration", "speed_profile", "lateral_offset")
-"""Randomization options of the minimum-jerk model; a recorded reach brings its own."""
-
-ACTION_MODES: tuple[str, ...] = ("synergy", "fingers")
-TRANSPORTS: tuple[str, ...] = ("min_jerk", "human")
 RENDER_MODES: tuple[str, ...] = ("rgb_array",)
 
 
 class PhysicsDivergenceError(RuntimeError):
     """MuJoCo reported an unstable simulation or the state became non-finite."""
-
-
-def _check_range(name: str, value: tuple[float, float], low: float, high: float) -> tuple[float, float]:
-    lo, hi = (float(v) for v in value)
-    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi or lo < low or hi > high:
-        raise ValueError(f"{name}={value!r} must be a (low, high) pair with {low} <= low <= high <= {high}")
-    return lo, hi
-
-
-def _check_positive(name: str, value: float) -> float:
-    value = float(value)
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name}={value!r} must be a finite number > 0")
-    return value
 
 
 class ProstheticGraspEnv(gym.Env):
@@ -115,79 +96,39 @@ class ProstheticGraspEnv(gym.Env):
     `info["is_success"]` is true when the episode earned reward and the object is still lifted.
 
     ## Arguments
-    obs_set, action_mode, render_mode ("rgb_array"), lift_threshold (m), drop_tolerance (m),
-    transport_duration T (s; approach T/2, lift T/3), lift_distance (m), start_radius (m),
-    start_angle (rad), start_height (m), grasp_height (m), width and height of rendered frames (px),
-    camera (a camera name in the scene); transport ("min_jerk" or "human"), reaches, subjects,
-    start_styles, reach_ids (lists or comma-separated strings), time_stretch, plane_offset (m).
+    `options`, an `EnvOptions` (env/options.py: each setting with its default, unit and allowed values),
+    and any of its fields as keywords on top (`gym.make("ProstheticGrasp-v0", obs_set="O1")`; lists are
+    accepted for subjects, start_styles and reach_ids, a dict or `DomainRandomization` for randomization);
+    render_mode ("rgb_array" or None), width and height of rendered frames (px), camera (a camera name in
+    the scene).
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": round(1.0 / hc.CONTROL_TIMESTEP)}
 
     def __init__(
         self,
-        obs_set: str = "O0",
-        action_mode: str = "synergy",
+        options: EnvOptions | None = None,
+        *,
         render_mode: str | None = None,
-        lift_threshold: float = 0.125,
-        drop_tolerance: float = 0.005,
-        transport_duration: float = 6.0,
-        lift_distance: float = 0.20,
-        start_radius: tuple[float, float] = (0.20, 0.45),
-        start_angle: tuple[float, float] = (math.pi / 14, math.pi / 7),
-        start_height: float = 0.10,
-        grasp_height: tuple[float, float] = (0.08, 0.12),
         width: int = 480,
         height: int = 360,
         camera: str = "overview",
-        transport: str = "min_jerk",
-        reaches: str | None = None,
-        subjects: str | list[str] | None = None,
-        start_styles: str | list[str] | None = None,
-        reach_ids: str | list[str] | None = None,
-        time_stretch: float = DEFAULT_TIME_STRETCH,
-        plane_offset: float = 0.01,
-        randomization: DomainRandomization | dict | None = None,
+        **settings: Any,
     ) -> None:
-        self.obs_elements = validate_obs_set(obs_set)
-        if action_mode not in ACTION_MODES:
-            raise ValueError(f"unknown action_mode {action_mode!r}; choose one of {', '.join(ACTION_MODES)}")
+        """Args: `options` (EnvOptions; default the paper's world) with `settings` (option names) on top;
+        `width`, `height` (px) and `camera` of rendered frames."""
+        self.options = options = (options or EnvOptions()).replace(**settings)
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"unknown render_mode {render_mode!r}; choose one of {', '.join(RENDER_MODES)} or None")
-        self.obs_set = obs_set
-        self.action_mode = action_mode
+        self.obs_elements = OBS_SETS[options.obs_set]
         self.render_mode = render_mode
-        self.lift_threshold = _check_positive("lift_threshold", lift_threshold)
-        self.drop_tolerance = _check_positive("drop_tolerance", drop_tolerance)
-        self.transport_duration = _check_positive("transport_duration", transport_duration)
-        self.lift_distance = _check_positive("lift_distance", lift_distance)
-        self.start_radius = _check_range("start_radius", start_radius, 0.15, 2.0)
-        self.start_angle = _check_range("start_angle", start_angle, -math.pi, math.pi)
-        self.start_height = _check_range("start_height", (start_height, start_height), 0.06, 1.0)[0]
-        self.grasp_height = _check_range("grasp_height", grasp_height, 0.07, 0.2)
         self.width, self.height = int(width), int(height)
         if self.width <= 0 or self.height <= 0:
             raise ValueError(f"width and height must be > 0, got {width}x{height}")
         self.camera = camera
-        if transport not in TRANSPORTS:
-            raise ValueError(f"unknown transport {transport!r}; choose one of {', '.join(TRANSPORTS)}")
-        self.transport_kind = transport
-        self.time_stretch = _check_positive("time_stretch", time_stretch)
-        self.plane_offset = float(plane_offset)
-        if not 0.0 <= self.plane_offset <= 0.1:
-            raise ValueError(f"plane_offset={plane_offset!r} must be in [0, 0.1] m")
-        self.reaches: tuple[HumanReach, ...] = ()
-        self._reach_selection = (reaches, subjects, start_styles, reach_ids)
-        if transport == "human":
-            self.reaches = select_reaches(load_reaches(reaches), subjects, start_styles, reach_ids)
-        elif any(v for v in (reaches, subjects, start_styles, reach_ids)):
-            raise ValueError("reaches, subjects, start_styles and reach_ids need transport='human'")
+        self.reaches: tuple[HumanReach, ...] = options.human_reaches()
         self.current_reach: HumanReach | None = None
-        if not isinstance(randomization, DomainRandomization):
-            randomization = DomainRandomization.from_dict(randomization)
-        self.randomization = randomization
-        if transport == "human" and any(name in randomization.enabled for name in MIN_JERK_ONLY):
-            raise ValueError(f"randomization of {', '.join(MIN_JERK_ONLY)} needs transport='min_jerk'")
+        self.randomization = randomization = options.domain_randomization()
         self._streams = option_streams(None)
         self.world: dict[str, Any] = randomization.sample(self._streams)
         self._rest_height = hc.OBJECT_REST_HEIGHT
@@ -200,15 +141,15 @@ class ProstheticGraspEnv(gym.Env):
         self._renderer: mujoco.Renderer | None = None
         self._read_model_indices()
 
-        self._piece_durations = self._pieces(self.transport_duration)
-        longest = max([self.transport_duration, *(randomization.transport_duration or ())])
+        self._piece_durations = self._pieces(self.options.transport_duration)
+        longest = max([self.options.transport_duration, *(randomization.transport_duration or ())])
         self.max_episode_steps = round(sum(self._pieces(longest)) / hc.CONTROL_TIMESTEP) + 1
         if self.reaches:
             longest = max(self.reaches, key=lambda r: r.duration)
             self.max_episode_steps = self._replay(longest, np.zeros(3), 0.0).n_steps
         self.episode_steps = self.max_episode_steps
 
-        n_act = 1 if action_mode == "synergy" else len(hc.FINGERS)
+        n_act = 1 if options.action_mode == "synergy" else len(hc.FINGERS)
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), dtype=np.float32)
         self._layout: list[tuple[str, int, int]] = []
         for element in self.obs_elements:
@@ -288,7 +229,7 @@ class ProstheticGraspEnv(gym.Env):
             raise PhysicsDivergenceError(f"non-finite object state at t={d.time:.3f} s")
         reward = self._reward(lift)
         self._episode_return += reward
-        terminated = bool(lift < -self.drop_tolerance)
+        terminated = bool(lift < -self.options.drop_tolerance)
         truncated = bool(self._steps >= self.episode_steps and not terminated)
         obs, info = self._observe(lift)
         return obs, reward, terminated, truncated, info
@@ -337,12 +278,12 @@ class ProstheticGraspEnv(gym.Env):
         quat = yaw_quat(yaw)
         if self.reaches:
             self.current_reach = self.reaches[int(self.np_random.integers(len(self.reaches)))]
-            offset = self.np_random.uniform(-self.plane_offset, self.plane_offset, size=2)
+            offset = self.np_random.uniform(-self.options.plane_offset, self.options.plane_offset, size=2)
             self.transport = self._replay(self.current_reach, grasp + np.array([*offset, 0.0]), yaw)
             start, quat = self.transport.position, self.transport.quat
             self.episode_steps = self.transport.n_steps
         else:
-            lift_goal = grasp + np.array([0.0, 0.0, self.lift_distance])
+            lift_goal = grasp + np.array([0.0, 0.0, self.options.lift_distance])
             pieces = self._pieces(world["transport_duration"]) if world["transport_duration"] else self._piece_durations
             self.transport = MinimumJerkTransport(
                 [start, grasp, lift_goal], pieces, hc.CONTROL_TIMESTEP, DELTA_FRACTION
@@ -361,7 +302,7 @@ class ProstheticGraspEnv(gym.Env):
         return start, quat
 
     def _reward(self, lift: float) -> float:
-        return 1.0 if lift >= self.lift_threshold else 0.0
+        return 1.0 if lift >= self.options.lift_threshold else 0.0
 
     # ----------------------------------------------------------------------------------------------
     @staticmethod
@@ -376,9 +317,9 @@ class ProstheticGraspEnv(gym.Env):
         """Start, grasp point and hand yaw (rad). `clearance` (m) moves both back (a wider object),
         `sideways` (m) shifts the start only; the grasp height scales with the object's height."""
         rng = self.np_random
-        r = rng.uniform(*self.start_radius)
-        theta = rng.uniform(*self.start_angle)
-        grasp_z = rng.uniform(*self.grasp_height)
+        r = rng.uniform(*self.options.start_radius)
+        theta = rng.uniform(*self.options.start_angle)
+        grasp_z = rng.uniform(*self.options.grasp_height)
         # The palm faces the object: hand +x points from the start towards the object's axis.
         yaw = theta + math.pi
         forward = np.array([math.cos(yaw), math.sin(yaw), 0.0])
@@ -390,11 +331,11 @@ class ProstheticGraspEnv(gym.Env):
             grasp_z = max(grasp_z * object_height / (2 * hc.OBJECT_HALF_HEIGHT), MIN_GRASP_HEIGHT)
         grasp[2] = grasp_z
         start = -(r + clearance) * forward + side + sideways * lateral
-        start[2] = self.start_height
+        start[2] = self.options.start_height
         return start, grasp, yaw
 
     def _replay(self, reach: HumanReach, grasp_point: np.ndarray, heading: float) -> HumanReachTransport:
-        return HumanReachTransport(reach, grasp_point, heading, hc.CONTROL_TIMESTEP, self.time_stretch)
+        return HumanReachTransport(reach, grasp_point, heading, hc.CONTROL_TIMESTEP, self.options.time_stretch)
 
     def _set_hand_closure(self, closure: float) -> None:
         q = self.data.qpos
@@ -413,7 +354,8 @@ class ProstheticGraspEnv(gym.Env):
             if n == 1 and a.shape == ():
                 a = a.reshape(1)
             else:
-                raise ValueError(f"action must have shape ({n},) for action_mode={self.action_mode!r}, got {a.shape}")
+                mode = self.options.action_mode
+                raise ValueError(f"action must have shape ({n},) for action_mode={mode!r}, got {a.shape}")
         if not math.isfinite(a.sum()):  # NaN or inf anywhere makes the sum non-finite
             raise ValueError(f"action must be finite, got {a.tolist()}")
         return np.minimum(np.maximum(a, -1.0), 1.0)
@@ -452,7 +394,7 @@ class ProstheticGraspEnv(gym.Env):
                 obs[start] = closure
             else:  # normalized_distance
                 obs[start] = distance / self._initial_distance_xy
-        lifted = lift >= self.lift_threshold
+        lifted = lift >= self.options.lift_threshold
         info = {
             "object_height": float(lift),
             "closure": closure,
@@ -517,15 +459,8 @@ class ProstheticGraspEnv(gym.Env):
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        if "transport_kind" not in state:  # pickled before recorded reaches and randomization: their defaults
-            fresh = ProstheticGraspEnv(obs_set=state["obs_set"], action_mode=state["action_mode"])
-            for key, value in fresh.__getstate__().items():
-                state.setdefault(key, value)
-            state["episode_steps"] = state["max_episode_steps"]
         self.__dict__.update(state)
-        if self.transport_kind == "human":
-            source, subjects, start_styles, reach_ids = self._reach_selection
-            self.reaches = select_reaches(load_reaches(source), subjects, start_styles, reach_ids)
+        self.reaches = self.options.human_reaches()
         self._watch_divergence()
 
     def _watch_divergence(self) -> None:

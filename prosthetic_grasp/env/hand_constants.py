@@ -51,7 +51,6 @@ HAND_BODY: str = "hand"
 HAND_FREE_JOINT: str = "hand_free"
 HAND_MOCAP_BODY: str = "hand_mocap"
 PALM_SITE: str = "palm_centre"
-FINGERTIP_SITES: tuple[str, ...] = tuple(f"{f}_tip" for f in FINGERS)
 
 OBJECT_BODY: str = "object"
 OBJECT_GEOM: str = "object_geom"

@@ -36,12 +36,5 @@ OBS_SETS: dict[str, tuple[str, ...]] = {
 
 
 def obs_set_size(name: str) -> int:
-    """Length of the observation vector of set `name`."""
-    return sum(ELEMENT_SIZES[e] for e in validate_obs_set(name))
-
-
-def validate_obs_set(name: str) -> tuple[str, ...]:
-    """The elements of `name`, or a ValueError naming the allowed sets."""
-    if name not in OBS_SETS:
-        raise ValueError(f"unknown obs_set {name!r}; choose one of {', '.join(OBS_SETS)}")
-    return OBS_SETS[name]
+    """Length of the observation vector of set `name` (one of OBS_SETS)."""
+    return sum(ELEMENT_SIZES[e] for e in OBS_SETS[name])

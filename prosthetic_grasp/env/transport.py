@@ -130,16 +130,6 @@ class MinimumJerkTransport:
                 self._set_target()
         return self.position
 
-    def get_state(self) -> dict:
-        """Everything needed to continue the trajectory (for checkpoints)."""
-        return {"state": self._state.copy(), "segment": self._segment, "step": self._step_in_segment}
-
-    def set_state(self, state: dict) -> None:
-        """Restore what `get_state` returned."""
-        self._state = np.array(state["state"], dtype=np.float64)
-        self._segment = int(state["segment"])
-        self._step_in_segment = int(state["step"])
-
     def closed_form(self, t: float) -> np.ndarray:
         """The ideal minimum-jerk path at time t (s), piece by piece, for comparison."""
         start = 0.0

@@ -18,6 +18,8 @@ import numpy as np
 from tqdm import tqdm
 
 from prosthetic_grasp import ENV_ID
+from prosthetic_grasp.env.options import EnvOptions
+from prosthetic_grasp.experiments.rollout import run_episode
 from prosthetic_grasp.expert import ScriptedExpert
 
 NAMESPACE = "prosthetic-grasp"
@@ -38,17 +40,17 @@ def _datasets_root(root: Path):
             os.environ["MINARI_DATASETS_PATH"] = before
 
 
-def dataset_name(env_options: dict[str, Any]) -> str:
+def dataset_name(env_options: EnvOptions) -> str:
     """`expert-<obs set>[-<action mode>][-human]-v0`."""
-    parts = ["expert", env_options.get("obs_set", "O0")]
-    if env_options.get("action_mode", "synergy") != "synergy":
-        parts.append(env_options["action_mode"])
-    if env_options.get("transport", "min_jerk") != "min_jerk":
-        parts.append(env_options["transport"])
+    parts = ["expert", env_options.obs_set]
+    if env_options.action_mode != "synergy":
+        parts.append(env_options.action_mode)
+    if env_options.transport != "min_jerk":
+        parts.append(env_options.transport)
     return "-".join(parts) + "-v0"
 
 
-def record_demos(out: str | Path, episodes: int, seed: int, env_options: dict[str, Any], progress: bool = True) -> Path:
+def record_demos(out: str | Path, episodes: int, seed: int, env_options: EnvOptions, progress: bool = True) -> Path:
     """Run the scripted expert for `episodes` episodes (seeds seed, seed + 1, ...) into a Minari dataset."""
     import minari
 
@@ -58,29 +60,18 @@ def record_demos(out: str | Path, episodes: int, seed: int, env_options: dict[st
     path = out / NAMESPACE / name
     if path.exists():
         raise FileExistsError(f"{path} already holds a dataset; choose another --out or remove it")
-    kwargs = {k: v for k, v in env_options.items() if v is not None}
+    kwargs = env_options.as_dict()
     from minari.data_collector.episode_buffer import EpisodeBuffer
 
     env = gym.make(ENV_ID, **kwargs)
     expert = ScriptedExpert(n_actions=env.action_space.shape[0])
     buffers, successes = [], []
     for i in tqdm(range(episodes), desc="expert demos", unit="ep", disable=not progress):
-        obs, info = env.reset(seed=seed + i)
-        observations, actions, rewards, terminations, truncations = [obs], [], [], [], []
-        done = False
-        while not done:
-            action = expert(obs, info)
-            obs, reward, terminated, truncated, info = env.step(action)
-            observations.append(obs)
-            actions.append(action)
-            rewards.append(float(reward))
-            terminations.append(bool(terminated))
-            truncations.append(bool(truncated))
-            done = terminated or truncated
-        successes.append(bool(info["is_success"]))
-        buffers.append(EpisodeBuffer(id=i, seed=seed + i, observations=np.array(observations),
-                                     actions=np.array(actions), rewards=rewards, terminations=terminations,
-                                     truncations=truncations))  # fmt: skip
+        e = run_episode(env, expert, seed + i, record=True)
+        successes.append(e.success)
+        buffers.append(EpisodeBuffer(id=i, seed=seed + i, observations=np.array(e.observations),
+                                     actions=np.array(e.actions), rewards=e.rewards, terminations=e.terminations,
+                                     truncations=e.truncations))  # fmt: skip
     success_rate = float(np.mean(successes))
     with _datasets_root(out):
         dataset = minari.create_dataset_from_buffers(

@@ -17,6 +17,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from prosthetic_grasp.experiments.checkpoint import atomic_path, atomic_write_bytes
 from prosthetic_grasp.experiments.trained_policy import TrainedPolicy
 from prosthetic_grasp.runtime import INPUT_NAME, METADATA_KEY, OUTPUT_NAME
 
@@ -59,10 +60,10 @@ def export_policy(policy: TrainedPolicy, fmt: str, out: str | Path, source: str 
     out.parent.mkdir(parents=True, exist_ok=True)
     module = DeployablePolicy(policy).eval()
     cfg = policy.config
-    metadata = {"n_obs": policy.n_obs, "n_act": policy.n_act, "obs_set": cfg["obs_set"], "obs_clip": module.obs_clip,
-                "layers": cfg["layers"], "action_mode": cfg["action_mode"], "source": source,
+    env = policy.env_options
+    metadata = {"n_obs": policy.n_obs, "n_act": policy.n_act, "obs_set": env.obs_set, "obs_clip": module.obs_clip,
+                "layers": cfg["layers"], "action_mode": env.action_mode, "source": source,
                 "seed": cfg.get("seed")}  # fmt: skip
-    tmp = out.with_name(f".{out.name}.tmp")
     example = torch.zeros(1, policy.n_obs, dtype=torch.float64)
     if fmt == "onnx":
         import onnx
@@ -78,11 +79,11 @@ def export_policy(policy: TrainedPolicy, fmt: str, out: str | Path, source: str 
         entry = model.metadata_props.add()
         entry.key, entry.value = METADATA_KEY, json.dumps(metadata)
         onnx.checker.check_model(model)
-        tmp.write_bytes(model.SerializeToString())
+        atomic_write_bytes(out, model.SerializeToString())
     else:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DeprecationWarning)  # TorchScript is deprecated in PyTorch 2.10+
             scripted = torch.jit.script(module)
-        scripted.save(str(tmp), _extra_files={"prosthetic_grasp.json": json.dumps(metadata)})
-    tmp.replace(out)
+        with atomic_path(out) as tmp:
+            scripted.save(str(tmp), _extra_files={"prosthetic_grasp.json": json.dumps(metadata)})
     return out

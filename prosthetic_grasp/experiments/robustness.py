@@ -13,7 +13,8 @@ from typing import Any
 
 from tqdm import tqdm
 
-from prosthetic_grasp.env.grasp_env import MIN_JERK_ONLY, PhysicsDivergenceError, ProstheticGraspEnv
+from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
+from prosthetic_grasp.env.options import MIN_JERK_ONLY, EnvOptions
 from prosthetic_grasp.env.randomization import DomainRandomization
 from prosthetic_grasp.experiments.plots import plt, save_figure
 from prosthetic_grasp.experiments.rollout import Policy, run_episode
@@ -71,7 +72,7 @@ def check_families(names: Sequence[str], transport: str = "min_jerk") -> list[st
 
 
 def robustness_grid(
-    env_options: dict[str, Any],
+    env_options: EnvOptions,
     policies: dict[str, Callable[[int], Policy]],
     episodes: int,
     seed: int,
@@ -87,16 +88,16 @@ def robustness_grid(
         policies: name -> factory of a policy for an environment's action count.
         episodes: episodes per cell and policy (seeds seed, seed + 1, ...).
     """
-    families = list(families or families_for(env_options.get("transport", "min_jerk")))
+    families = list(families or families_for(env_options.transport))
     cells: list[tuple[str, int, str, dict]] = [("nominal", 0, "paper", {})]
     for family in families:
         cells += [(family, level, label, kwargs) for level, (label, kwargs) in enumerate(GRID[family], start=1)]
-    base = {k: v for k, v in env_options.items() if k != "randomization"}
+    base = env_options.replace(randomization="")
     rows = []
     for family, level, label, kwargs in tqdm(cells, desc="robustness", unit="cell", disable=not progress):
         env_kwargs = {k: v for k, v in kwargs.items() if k in ENV_ARGUMENTS}
         options = {k: v for k, v in kwargs.items() if k not in ENV_ARGUMENTS}
-        env = ProstheticGraspEnv(**base, **env_kwargs, randomization=DomainRandomization(**options))
+        env = ProstheticGraspEnv(base, **env_kwargs, randomization=DomainRandomization(**options))
         for name, make_policy in policies.items():
             policy = make_policy(env.action_space.shape[0])
             records, diverged = [], 0

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,6 +10,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
+
+from prosthetic_grasp.experiments.checkpoint import atomic_path
 
 Policy = Callable[[np.ndarray, Mapping[str, Any]], np.ndarray]
 """A policy maps (observation, info) to an action."""
@@ -28,6 +28,11 @@ class EpisodeRecord:
     frames: list[np.ndarray] = field(default_factory=list)
     closure: list[float] = field(default_factory=list)
     normalized_distance: list[float] = field(default_factory=list)
+    observations: list[np.ndarray] = field(default_factory=list)  # with record=True: reset's, then each step's
+    actions: list[np.ndarray] = field(default_factory=list)
+    rewards: list[float] = field(default_factory=list)
+    terminations: list[bool] = field(default_factory=list)
+    truncations: list[bool] = field(default_factory=list)
 
 
 @dataclass
@@ -58,24 +63,38 @@ class RolloutSummary:
         }
 
 
-def run_episode(env: gym.Env, policy: Policy, seed: int, render: bool = False) -> EpisodeRecord:
-    """One episode from `reset(seed=seed)` until it terminates or is truncated."""
+def run_episode(env: gym.Env, policy: Policy, seed: int, render: bool = False, record: bool = False) -> EpisodeRecord:
+    """One episode from `reset(seed=seed)` until it terminates or is truncated.
+
+    Args:
+        render: keep a frame at reset and after each step.
+        record: keep every observation, action, reward and end flag (a demonstration).
+    """
     obs, info = env.reset(seed=seed)
-    record = EpisodeRecord(seed=seed, episode_return=0.0, success=False, length=0)
+    episode = EpisodeRecord(seed=seed, episode_return=0.0, success=False, length=0)
     if render:
-        record.frames.append(env.render())
+        episode.frames.append(env.render())
+    if record:
+        episode.observations.append(obs)
     done = False
     while not done:
-        record.closure.append(info["closure"])
-        record.normalized_distance.append(info["normalized_distance"])
-        obs, reward, terminated, truncated, info = env.step(policy(obs, info))
-        record.episode_return += float(reward)
-        record.length += 1
+        episode.closure.append(info["closure"])
+        episode.normalized_distance.append(info["normalized_distance"])
+        action = policy(obs, info)
+        obs, reward, terminated, truncated, info = env.step(action)
+        episode.episode_return += float(reward)
+        episode.length += 1
         if render:
-            record.frames.append(env.render())
+            episode.frames.append(env.render())
+        if record:
+            episode.observations.append(obs)
+            episode.actions.append(action)
+            episode.rewards.append(float(reward))
+            episode.terminations.append(bool(terminated))
+            episode.truncations.append(bool(truncated))
         done = terminated or truncated
-    record.success = bool(info["is_success"])
-    return record
+    episode.success = bool(info["is_success"])
+    return episode
 
 
 def run_episodes(
@@ -94,16 +113,6 @@ def run_episodes(
     return RolloutSummary(records)
 
 
-def _atomic_target(path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual permissions
-    return Path(tmp)
-
-
 def write_video(frames: list[np.ndarray], path: str | Path, fps: int = 50) -> Path:
     """Write frames as MP4 (H.264 via imageio-ffmpeg) or GIF, chosen by the file's extension, atomically."""
     import imageio.v2 as imageio
@@ -113,17 +122,13 @@ def write_video(frames: list[np.ndarray], path: str | Path, fps: int = 50) -> Pa
         raise ValueError(f"video file {str(path)!r} must end in .mp4 or .gif")
     if not frames:
         raise ValueError("no frames to write")
-    tmp = _atomic_target(path)
-    try:
+    with atomic_path(path) as tmp:
         if path.suffix.lower() == ".gif":
             imageio.mimsave(tmp, frames[::2], format="GIF", duration=2.0 / fps, loop=0)
         else:
             with imageio.get_writer(tmp, format="FFMPEG", fps=fps, codec="libx264", macro_block_size=8) as w:
                 for frame in frames:
                     w.append_data(frame)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
     return path
 
 
@@ -143,10 +148,6 @@ def write_frame_strip(frames: list[np.ndarray], path: str | Path, approach_steps
     picks = grasp_frame_indices(len(frames) - 1, approach_steps)
     gap = np.full((frames[0].shape[0], 6, 3), 255, dtype=np.uint8)
     strip = np.concatenate(sum(([frames[i], gap] for i in picks), [])[:-1], axis=1)
-    tmp = _atomic_target(path)
-    try:
+    with atomic_path(path) as tmp:
         imageio.imwrite(tmp, strip, format="PNG")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
     return path

@@ -82,8 +82,8 @@ def _learning_config(config: dict[str, Any]) -> str:
     """A trial's config as a key: defaults filled in for fields older versions did not save."""
     from prosthetic_grasp.experiments.config import TrainConfig
 
-    full = {**TrainConfig().as_dict(), **config}
-    return json.dumps({k: v for k, v in sorted(full.items()) if k not in IMPLEMENTATION_FIELDS})
+    full = TrainConfig.from_dict(config).as_dict()
+    return json.dumps({k: v for k, v in sorted(full.items()) if k not in IMPLEMENTATION_FIELDS}, sort_keys=True)
 
 
 def _link_or_copy(src: str, dst: str) -> None:

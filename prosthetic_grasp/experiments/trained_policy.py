@@ -10,8 +10,9 @@ import numpy as np
 import torch
 
 from prosthetic_grasp.agent.networks import TanhGaussianPolicy
-from prosthetic_grasp.agent.normalization import ObservationNormalizer
+from prosthetic_grasp.agent.normalization import ObservationNormalizer, normalize
 from prosthetic_grasp.experiments.checkpoint import CorruptCheckpointError, load_checkpoint
+from prosthetic_grasp.experiments.config import env_of
 
 
 def policy_payload(policy_state: dict, normalizer: ObservationNormalizer, config: dict, **extra: Any) -> dict:
@@ -33,6 +34,7 @@ class TrainedPolicy:
     def __init__(self, payload: dict[str, Any]) -> None:
         cfg = payload["config"]
         self.config = cfg
+        self.env_options = env_of(cfg)
         state = payload["policy"]
         n_obs = state["trunk.0.weight"].shape[1]
         n_act = state[f"trunk.{2 * cfg['layers']}.weight"].shape[0] // 2
@@ -60,9 +62,27 @@ class TrainedPolicy:
         return cls(payload)
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
-        return np.clip((obs - self.obs_mean) * self.obs_inv_std, -self.obs_clip, self.obs_clip).astype(np.float32)
+        return normalize(obs, self.obs_mean, self.obs_inv_std, self.obs_clip)
 
     def __call__(self, obs: np.ndarray, info: Mapping[str, Any] | None = None) -> np.ndarray:
         with torch.no_grad():
             x = torch.as_tensor(self.normalize(np.asarray(obs))).unsqueeze(0)
             return self.policy.mean_action(x).squeeze(0).numpy()
+
+
+CHECKPOINT_CHOICES = "final (policy.pt, the default), best (best_policy.pt) or a checkpoint file"
+"""What `--checkpoint` of evaluate, figure and export accepts."""
+
+
+def run_policy_file(run_dir: str | Path, checkpoint: str = "final") -> Path:
+    """The policy file of a run: "final" (policy.pt), "best" (best_policy.pt) or a path to a checkpoint file."""
+    run_dir = Path(run_dir)
+    return {"final": run_dir / "policy.pt", "best": run_dir / "best_policy.pt"}.get(checkpoint, Path(checkpoint))
+
+
+def load_run_policy(run_dir: str | Path, checkpoint: str = "final") -> TrainedPolicy:
+    """The trained policy of a run; FileNotFoundError or CorruptCheckpointError in one line."""
+    path = run_policy_file(run_dir, checkpoint)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} does not exist; train first, or pass --checkpoint final|best|FILE")
+    return TrainedPolicy.from_file(path)

@@ -34,7 +34,7 @@ from prosthetic_grasp.experiments.checkpoint import (
     package_versions,
     save_checkpoint,
 )
-from prosthetic_grasp.experiments.config import TrainConfig, env_options
+from prosthetic_grasp.experiments.config import ConfigError, TrainConfig
 from prosthetic_grasp.experiments.rollout import run_episode
 from prosthetic_grasp.experiments.trained_policy import policy_payload
 from prosthetic_grasp.expert.scripted_expert import ScriptedExpert
@@ -50,6 +50,10 @@ class RunInUseError(RuntimeError):
     """Another live process is training the same run directory."""
 
 
+class RunDirError(ValueError):
+    """A run directory that cannot be started or resumed, in one line saying why and what to do."""
+
+
 METRIC_FIELDS = (
     "epoch", "frames", "agent_episodes", "expert_episodes", "updates", "test_return", "test_success",
     "train_return", "train_success", "loss_v", "loss_q", "loss_pi", "alpha", "wall_time_s",
@@ -58,7 +62,7 @@ METRIC_FIELDS = (
 
 def make_env(config: TrainConfig, **kwargs: Any) -> ProstheticGraspEnv:
     """The environment a run trains and tests on."""
-    return ProstheticGraspEnv(**env_options(config.as_dict()), **kwargs)
+    return ProstheticGraspEnv(config.env, **kwargs)
 
 
 def sac_settings(config: TrainConfig) -> SACSettings:
@@ -66,7 +70,7 @@ def sac_settings(config: TrainConfig) -> SACSettings:
     return SACSettings(
         lr=config.lr, gamma=config.gamma, tau=config.tau, reward_scale=config.reward_scale, hidden=config.hidden,
         layers=config.layers, twin_q=config.twin_q, learn_alpha=config.learn_alpha,
-        target_entropy=config.target_entropy * (5 if config.action_mode == "fingers" else 1),
+        target_entropy=config.target_entropy * (5 if config.env.action_mode == "fingers" else 1),
         critic_layer_norm=config.critic_layer_norm, bf16=config.bf16, bc_weight=config.bc_weight,
     )  # fmt: skip
 
@@ -409,3 +413,48 @@ class Trainer:
         buf = io.BytesIO()
         torch.save(payload, buf)
         atomic_write_bytes(path, buf.getvalue())
+
+
+# ----------------------------------------------------------------------------------------------
+# Opening a run directory.
+def default_run_dir(config: TrainConfig) -> Path:
+    """runs/<preset>-<obs_set>-beta<beta>-seed<seed>."""
+    return Path("runs") / f"{config.preset}-{config.env.obs_set}-beta{config.beta:g}-seed{config.seed}"
+
+
+def read_run_config(run_dir: Path, **budget: int | None) -> TrainConfig:
+    """A run's saved config.json, validated, with a new budget (`episodes` or `frames`) if given."""
+    config_file = run_dir / "config.json"
+    if not config_file.is_file():
+        raise RunDirError(f"{run_dir}: no config.json there; is it a run directory?")
+    try:
+        saved = json.loads(config_file.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise RunDirError(f"{config_file} is not a readable JSON config ({exc}); the run cannot be resumed") from None
+    if not isinstance(saved, dict):
+        raise RunDirError(f"{config_file} must hold a JSON object; the run cannot be resumed")
+    if budget.get("frames") is not None:
+        saved["episodes"], saved["frames"] = None, budget["frames"]
+    elif budget.get("episodes") is not None:
+        saved["episodes"], saved["frames"] = budget["episodes"], None
+    try:
+        return TrainConfig.from_dict(saved)
+    except (ConfigError, TypeError) as exc:
+        raise RunDirError(f"{config_file}: {exc}") from None
+
+
+def start_run(config: TrainConfig, run_dir: Path | None = None) -> Trainer:
+    """A trainer for a new run directory (default `default_run_dir`), which must be absent or empty."""
+    run_dir = Path(run_dir) if run_dir is not None else default_run_dir(config)
+    if run_dir.exists() and not run_dir.is_dir():
+        raise RunDirError(f"run directory {str(run_dir)!r} is a file; choose another --out")
+    if run_dir.is_dir() and any(run_dir.iterdir()):
+        raise RunDirError(f"run directory {str(run_dir)!r} already holds files; continue it with --resume {run_dir} "
+                          "or choose another --out")  # fmt: skip
+    return Trainer(config, run_dir)
+
+
+def resume_run(run_dir: Path, episodes: int | None = None, frames: int | None = None) -> tuple[Trainer, bool]:
+    """A trainer continuing `run_dir` from its newest valid checkpoint (False: none, it starts over)."""
+    trainer = Trainer(read_run_config(Path(run_dir), episodes=episodes, frames=frames), Path(run_dir))
+    return trainer, trainer.resume()

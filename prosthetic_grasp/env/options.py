@@ -1,0 +1,207 @@
+"""The environment's settings, each declared once: name, type, default, unit, allowed values and help.
+
+`EnvOptions` is what `ProstheticGraspEnv` is built from; the training config holds one, and the command line
+turns its fields into flags (`--obs-set`, `--transport`, ...) for every command that builds an environment.
+A new option (a carry, an object, a hand) is one field here, read where the environment uses it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass, field, fields
+from functools import cache
+from typing import Any
+
+from prosthetic_grasp.env.human_reaches import HumanReach, ReachDataError, load_reaches, select_reaches
+from prosthetic_grasp.env.observations import OBS_SETS
+from prosthetic_grasp.env.randomization import DomainRandomization
+from prosthetic_grasp.env.reach_replay import DEFAULT_TIME_STRETCH
+
+ACTION_MODES: tuple[str, ...] = ("synergy", "fingers")
+TRANSPORTS: tuple[str, ...] = ("min_jerk", "human")
+REACH_SELECTION: tuple[str, ...] = ("reaches", "subjects", "start_styles", "reach_ids")
+"""Options that choose recorded reaches: they need transport='human'."""
+MIN_JERK_ONLY: tuple[str, ...] = ("transport_duration", "speed_profile", "lateral_offset")
+"""Randomization options of the minimum-jerk model; a recorded reach brings its own."""
+
+
+class EnvOptionError(ValueError):
+    """An environment option that cannot work, in one line naming the option, the value and what is allowed."""
+
+
+def option(
+    default: Any,
+    help: str,
+    *,
+    unit: str = "",
+    choices: tuple[str, ...] = (),
+    bounds: tuple[float, float] | None = None,
+    positive: bool = False,
+) -> Any:
+    """A dataclass field with its help text, unit and allowed values in the metadata.
+
+    Args:
+        bounds: allowed [low, high] of a number, or of both ends of a (low, high) range.
+        positive: a finite number > 0 (with `bounds`, also within them).
+    """
+    meta = {"help": help, "unit": unit, "choices": choices, "bounds": bounds, "positive": positive}
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class EnvOptions:
+    """Every setting of the grasping world (the defaults are the paper's)."""
+
+    obs_set: str = option("O0", "observation set O0..O5 (paper Table III)", choices=tuple(OBS_SETS))
+    action_mode: str = option("synergy", "synergy (one command, the paper) or fingers (five)", choices=ACTION_MODES)
+    transport: str = option(
+        "min_jerk", "how the human carries the hand: min_jerk (the paper's model) or human (recorded reaches)",
+        choices=TRANSPORTS,
+    )  # fmt: skip
+    reaches: str = option("", "human transport: a directory of recordings (empty: the 512 shipped with the package)")
+    subjects: str = option("", "human transport: comma-separated subjects a reset may draw, e.g. 01,02 (empty: all)")
+    start_styles: str = option("", "human transport: comma-separated start styles, e.g. fl,nr (empty: all)")
+    reach_ids: str = option("", "human transport: comma-separated recording names, e.g. 01_fl_01 (empty: all)")
+    time_stretch: float = option(
+        DEFAULT_TIME_STRETCH, "human transport: recorded time is stretched by this factor so the fingers keep up",
+        unit="x", positive=True,
+    )  # fmt: skip
+    plane_offset: float = option(
+        0.01, "human transport: grasp point offset U(-v, v) in x and y", unit="m", bounds=(0.0, 0.1)
+    )
+    randomization: str = option(
+        "", 'domain randomization: empty (off, the paper), a preset (moderate) or JSON {"object_mass": [0.2, 1]}'
+    )
+    lift_threshold: float = option(
+        0.125, "reward while the object's centre of mass is this far above rest (SPEC 3)", unit="m", positive=True
+    )
+    drop_tolerance: float = option(
+        0.005, "the episode ends when the object drops this far below rest", unit="m", positive=True
+    )
+    transport_duration: float = option(
+        6.0, "minimum-jerk reach's total time T: approach T/2, lift T/3", unit="s", positive=True
+    )
+    lift_distance: float = option(0.20, "how far the human lifts the hand after the grasp", unit="m", positive=True)
+    start_radius: tuple[float, float] = option(
+        (0.20, 0.45), "palm centre's start distance from the object, drawn uniformly", unit="m", bounds=(0.15, 2.0)
+    )
+    start_angle: tuple[float, float] = option(
+        (math.pi / 14, math.pi / 7), "start direction's polar angle, drawn uniformly", unit="rad",
+        bounds=(-math.pi, math.pi),
+    )  # fmt: skip
+    start_height: float = option(0.10, "palm centre's start height above the table", unit="m", bounds=(0.06, 1.0))
+    grasp_height: tuple[float, float] = option(
+        (0.08, 0.12), "grasp point's height above the table, drawn uniformly", unit="m", bounds=(0.07, 0.2)
+    )
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            object.__setattr__(self, f.name, _checked(f, getattr(self, f.name)))
+        if self.transport != "human":
+            given = [name for name in REACH_SELECTION if getattr(self, name)]
+            if given:
+                raise EnvOptionError(f"{given[0]} needs transport='human' (got {given[0]}={getattr(self, given[0])!r})")
+        randomization = self.domain_randomization()
+        if self.transport == "human" and set(MIN_JERK_ONLY) & set(randomization.enabled):
+            raise EnvOptionError(f"randomization of {', '.join(MIN_JERK_ONLY)} needs transport='min_jerk'")
+
+    # ------------------------------------------------------------------------------------------
+    def replace(self, **changes: Any) -> EnvOptions:
+        """A copy with `changes` (option names; unknown ones are refused in one line)."""
+        _refuse_unknown(changes)
+        return dataclasses.replace(self, **changes)
+
+    def override(self, **given: Any) -> EnvOptions:
+        """A copy with the options a user gave on top (e.g. flags over a run's own); a switch away from
+        transport='human' drops the run's reach selection unless the selection was given too."""
+        changes = dict(given)
+        if changes.get("transport", self.transport) != "human":
+            changes.update({name: "" for name in REACH_SELECTION if name not in changes})
+        return self.replace(**changes)
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any] | None) -> EnvOptions:
+        """From a mapping of option -> value (a saved config's `env`); missing options keep their defaults."""
+        values = dict(values or {})
+        _refuse_unknown(values)
+        return cls(**values)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready: ranges as [low, high] lists."""
+        return {f.name: list(v) if isinstance(v := getattr(self, f.name), tuple) else v for f in fields(self)}
+
+    def domain_randomization(self) -> DomainRandomization:
+        """The parsed `randomization` option."""
+        return _parse_randomization(self.randomization)
+
+    def human_reaches(self) -> tuple[HumanReach, ...]:
+        """The recorded reaches a reset may draw (empty for the minimum-jerk model)."""
+        if self.transport != "human":
+            return ()
+        try:
+            return select_reaches(load_reaches(self.reaches or None), self.subjects, self.start_styles,
+                                  self.reach_ids)  # fmt: skip
+        except ReachDataError as exc:
+            raise EnvOptionError(str(exc)) from None
+
+
+OPTION_NAMES: tuple[str, ...] = tuple(f.name for f in fields(EnvOptions))
+
+
+def _refuse_unknown(values: dict[str, Any]) -> None:
+    unknown = sorted(set(values) - set(OPTION_NAMES))
+    if unknown:
+        raise EnvOptionError(f"unknown environment option {unknown[0]!r}; choose from {', '.join(OPTION_NAMES)}")
+
+
+@cache
+def _parse_randomization(text: str) -> DomainRandomization:
+    try:
+        return DomainRandomization.parse(text)
+    except ValueError as exc:
+        raise EnvOptionError(str(exc)) from None
+
+
+def _checked(f: dataclasses.Field, value: Any) -> Any:
+    """`value` of option `f` in its canonical form (lists joined, ranges as float tuples), or EnvOptionError."""
+    name, meta = f.name, f.metadata
+    default = f.default
+    if isinstance(default, str):
+        if name == "randomization" and not isinstance(value, str):  # a DomainRandomization or a dict
+            if isinstance(value, DomainRandomization):
+                value = {k: getattr(value, k) for k in value.enabled}
+            value = json.dumps(value or {}) if value else ""
+        elif value is None:
+            value = ""
+        elif isinstance(value, list | tuple):
+            value = ",".join(str(v) for v in value)
+        if not isinstance(value, str):
+            raise EnvOptionError(f"{name}={value!r} must be text")
+        if meta["choices"] and value not in meta["choices"]:
+            raise EnvOptionError(f"unknown {name} {value!r}; choose one of {', '.join(meta['choices'])}")
+        return value
+    unit = f" {meta['unit']}" if meta["unit"] and meta["unit"] != "x" else ""
+    if isinstance(default, tuple):
+        try:
+            low, high = (float(v) for v in value)
+        except (TypeError, ValueError):
+            raise EnvOptionError(f"{name}={value!r} must be a (low, high) pair") from None
+        lo_limit, hi_limit = meta["bounds"]
+        if not (math.isfinite(low) and math.isfinite(high)) or low > high or low < lo_limit or high > hi_limit:
+            raise EnvOptionError(
+                f"{name}={value!r} must be a (low, high) pair with {lo_limit:g} <= low <= high <= {hi_limit:g}{unit}"
+            )
+        return (low, high)
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise EnvOptionError(f"{name}={value!r} must be a number") from None
+    if isinstance(value, bool) or not math.isfinite(number):
+        raise EnvOptionError(f"{name}={value!r} must be a finite number")
+    if meta["positive"] and number <= 0:
+        raise EnvOptionError(f"{name}={value!r} must be a finite number > 0{unit}")
+    if meta["bounds"] and not meta["bounds"][0] <= number <= meta["bounds"][1]:
+        raise EnvOptionError(f"{name}={value!r} must be in [{meta['bounds'][0]:g}, {meta['bounds'][1]:g}]{unit}")
+    return number
