@@ -3,9 +3,11 @@
 Importing the package registers the Gymnasium environment `ProstheticGrasp-v0`.
 """
 
+from importlib import metadata
+
 import gymnasium as gym
 
-__version__ = "0.1.0"
+__version__ = metadata.version("prosthetic-grasp")  # one owner: pyproject.toml
 
 ENV_ID = "ProstheticGrasp-v0"
 

@@ -259,3 +259,16 @@ def test_a_checkpoint_path_that_is_a_directory_is_skipped_with_a_warning(tmp_pat
     err = capsys.readouterr().err
     assert "corrupt checkpoint skipped" in err and "not a file" in err
     assert again.frames == t.frames
+
+
+def test_a_diverging_critic_is_reported_once(tmp_path, capsys):
+    t = Trainer(make_config(seed=0, **TINY), tmp_path / "run")
+    assert t.q_bound() == pytest.approx(2 * 5.0 / (1 - 0.99))
+    t.last_losses = {"loss_pi": -10.0}
+    t._check_q_bound()
+    assert capsys.readouterr().err == ""
+    for q in (2e3, 1e15):
+        t.last_losses = {"loss_pi": -q}
+        t._check_q_bound()
+    err = capsys.readouterr().err
+    assert err.count("warning:") == 1 and "critic is diverging" in err and "2e+03" in err

@@ -12,6 +12,7 @@ import math
 import os
 import pickle
 import random
+import sys
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -129,6 +130,7 @@ class Trainer:
         self.best_test_success = -1.0
         self.best_test_return = -math.inf  # ties in success go to the higher return
         self._lock_file = None
+        self._q_warned = False
         self.wall_time = 0.0
 
     # ------------------------------------------------------------------------------------------
@@ -190,6 +192,22 @@ class Trainer:
         batch = sample_mixed(self.rollout_buffer, self.expert_buffer, c.beta, c.batch_size, self.rng)
         batch = batch._replace(obs=self.normalizer(batch.obs), next_obs=self.normalizer(batch.next_obs))
         self.last_losses = self.agent.update(batch)
+        self._check_q_bound()
+
+    def q_bound(self) -> float:
+        """Twice the largest discounted return the scaled reward allows, reward_scale x 1 / (1 - gamma) (rewards
+        are 0 or 1 a step); the factor 2 leaves room for the entropy term of eq. (4)."""
+        return 2.0 * self.config.reward_scale / (1.0 - self.config.gamma)
+
+    def _check_q_bound(self) -> None:
+        """Warn once when the policy's mean Q (-loss_pi of eq. (4), up to the entropy term) leaves `q_bound`:
+        the critic is diverging (as with beta = 1), though the losses are still finite."""
+        q = -self.last_losses.get("loss_pi", 0.0)
+        if not self._q_warned and abs(q) > self.q_bound():
+            self._q_warned = True
+            print(f"warning: {self.run_dir.name}: mean Q {q:.3g} at update {self.agent.updates} is beyond "
+                  f"+-{self.q_bound():.0f}, twice the largest discounted return; the critic is diverging",
+                  file=sys.stderr)  # fmt: skip
 
     # ------------------------------------------------------------------------------------------
     def test(self) -> tuple[float, float]:
