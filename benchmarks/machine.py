@@ -6,17 +6,13 @@ import contextlib
 import os
 import platform
 
+from prosthetic_grasp.system_info import cpu_model
+
 
 def describe_machine() -> str:
     """CPU model, core count, Python and key library versions."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
     versions = []
     for name in ("mujoco", "torch", "numpy"):
         with contextlib.suppress(ImportError):
             versions.append(f"{name} {__import__(name).__version__}")
-    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, " + ", ".join(versions)
+    return f"{cpu_model()}, {os.cpu_count()} cores, Python {platform.python_version()}, " + ", ".join(versions)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from prosthetic_grasp.env.options import EnvOptions
@@ -44,6 +44,15 @@ def _range(text: str) -> tuple[float, float]:
     return low, high
 
 
+def _env_option_types() -> dict[str, Callable[[str], Any]]:
+    """How the text of each environment option's flag (or `--set NAME=VALUE`) is read: ranges as LOW,HIGH."""
+    from dataclasses import fields
+
+    from prosthetic_grasp.env.options import EnvOptions
+
+    return {f.name: _range if isinstance(f.default, tuple) else type(f.default) for f in fields(EnvOptions)}
+
+
 def _add_env_flags(p: argparse.ArgumentParser, defaults: str) -> None:
     """One flag per environment option (env/options.py); each left out keeps the option's `defaults`."""
     from dataclasses import fields
@@ -51,10 +60,12 @@ def _add_env_flags(p: argparse.ArgumentParser, defaults: str) -> None:
     from prosthetic_grasp.env.options import EnvOptions
 
     group = p.add_argument_group(f"environment options (left out: {defaults})")
+    types = _env_option_types()
     for f in fields(EnvOptions):
         meta = f.metadata
         unit = f", {meta['unit']}" if meta["unit"] else ""
-        kind, metavar = (_range, "LOW,HIGH") if isinstance(f.default, tuple) else (type(f.default), None)
+        kind = types[f.name]
+        metavar = "LOW,HIGH" if kind is _range else None
         shown = ",".join(f"{v:g}" for v in f.default) if isinstance(f.default, tuple) else f.default
         group.add_argument("--" + f.name.replace("_", "-"), type=kind, default=None, metavar=metavar,
                            help=f"{meta['help']}{unit} [default: {shown!r}]")  # fmt: skip
@@ -387,13 +398,8 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
                 _probe(args.address)
             except RayEngineError as exc:
                 raise UsageError(str(exc)) from None
-    from dataclasses import fields
-
-    from prosthetic_grasp.env.options import EnvOptions
-
     base: dict = {}
-    types = {**field_types(), **{f.name: _range if isinstance(f.default, tuple) else type(f.default)
-                                 for f in fields(EnvOptions)}}  # fmt: skip
+    types = {**field_types(), **_env_option_types()}
     for item in args.set:
         key, sep, value = item.partition("=")
         if not sep or key not in types:

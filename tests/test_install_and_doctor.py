@@ -9,6 +9,8 @@ from importlib import metadata
 from pathlib import Path
 
 import pytest
+from packaging.requirements import Requirement
+from packaging.utils import canonicalize_name
 
 from prosthetic_grasp import __version__
 from prosthetic_grasp.cli import main
@@ -28,10 +30,9 @@ def _pins() -> dict[str, str]:
 
 def test_lock_pins_every_direct_dependency_of_the_test_environment():
     pins = _pins()
-    requirements = metadata.requires("prosthetic-grasp") or []
-    for req in requirements:
-        name = req.split(";")[0].split("[")[0].split("<")[0].split(">")[0].split("=")[0].split("!")[0].strip()
-        assert name.lower().replace("_", "-") in pins, f"{name} is a dependency but constraints.txt does not lock it"
+    for text in metadata.requires("prosthetic-grasp") or []:
+        name = canonicalize_name(Requirement(text).name)
+        assert name in pins, f"{name} is a dependency but constraints.txt does not lock it"
     assert pins["torch"] == "2.13.0"
 
 
