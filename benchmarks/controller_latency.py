@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from prosthetic_grasp.experiments.export import export_policy
-from prosthetic_grasp.experiments.trained_policy import TrainedPolicy
+from prosthetic_grasp.experiments.deployment.export import export_policy
+from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy
 from prosthetic_grasp.runtime import GraspController
 
 

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
-from prosthetic_grasp.experiments.config import env_options  # noqa: E402
-from prosthetic_grasp.experiments.trained_policy import TrainedPolicy  # noqa: E402
+from prosthetic_grasp.experiments.training.config import env_options  # noqa: E402
+from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy  # noqa: E402
 from prosthetic_grasp.expert import ScriptedExpert  # noqa: E402
 
 

@@ -23,8 +23,8 @@ import numpy as np
 import torch
 
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
-from prosthetic_grasp.experiments.config import make_config
-from prosthetic_grasp.experiments.training import TEST_SEED_OFFSET, Trainer
+from prosthetic_grasp.experiments.training.config import make_config
+from prosthetic_grasp.experiments.training.trainer import TEST_SEED_OFFSET, Trainer
 from prosthetic_grasp.expert import ScriptedExpert
 
 sys.path.insert(0, str(Path(__file__).parent))

@@ -22,7 +22,7 @@ from torch import nn
 from prosthetic_grasp.agent.fused_sac import FusedSAC
 from prosthetic_grasp.agent.replay_buffer import Batch
 from prosthetic_grasp.agent.sac import SAC, SACSettings
-from prosthetic_grasp.experiments.config import bf16_supported
+from prosthetic_grasp.experiments.training.config import bf16_supported
 
 sys.path.insert(0, str(Path(__file__).parent))
 from machine import describe_machine  # noqa: E402

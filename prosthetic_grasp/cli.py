@@ -165,7 +165,7 @@ def _parse_bool(text: str) -> bool:
 
 
 def _train_parser(sub: argparse._SubParsersAction) -> None:
-    from prosthetic_grasp.experiments.config import PRESETS, TrainConfig, field_docs, field_types
+    from prosthetic_grasp.experiments.training.config import PRESETS, TrainConfig, field_docs, field_types
 
     p = sub.add_parser(
         "train",
@@ -197,8 +197,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from prosthetic_grasp.agent.sac import TrainingDivergedError
     from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError
     from prosthetic_grasp.env.options import OPTION_NAMES
-    from prosthetic_grasp.experiments.config import ConfigError, field_docs, make_config
-    from prosthetic_grasp.experiments.training import RunDirError, RunInUseError, resume_run, start_run
+    from prosthetic_grasp.experiments.training.config import ConfigError, field_docs, make_config
+    from prosthetic_grasp.experiments.training.trainer import RunDirError, RunInUseError, resume_run, start_run
 
     names = [*field_docs(), *OPTION_NAMES]
     overrides = {name: getattr(args, name) for name in names if getattr(args, name) is not None}
@@ -231,9 +231,9 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 
 def _load_policy(run_dir: str, checkpoint: str):
-    """A run's policy (experiments.trained_policy.load_run_policy), a missing or damaged file as a usage error."""
-    from prosthetic_grasp.experiments.checkpoint import CorruptCheckpointError
-    from prosthetic_grasp.experiments.trained_policy import load_run_policy
+    """A run's policy (`load_run_policy`), a missing or damaged file as a usage error."""
+    from prosthetic_grasp.experiments.training.checkpoint import CorruptCheckpointError
+    from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
 
     try:
         return load_run_policy(run_dir, checkpoint)
@@ -242,7 +242,7 @@ def _load_policy(run_dir: str, checkpoint: str):
 
 
 def _add_checkpoint_flag(p: argparse.ArgumentParser) -> None:
-    from prosthetic_grasp.experiments.trained_policy import CHECKPOINT_CHOICES
+    from prosthetic_grasp.experiments.training.trained_policy import CHECKPOINT_CHOICES
 
     p.add_argument("--checkpoint", default="final", help=f"which policy: {CHECKPOINT_CHOICES}")
 
@@ -276,7 +276,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from prosthetic_grasp.experiments.rollout import run_episodes, write_video
-    from prosthetic_grasp.experiments.trained_policy import run_policy_file
+    from prosthetic_grasp.experiments.training.trained_policy import run_policy_file
 
     run_dir = Path(args.run_dir)
     if args.video is not None and not args.video.lower().endswith((".mp4", ".gif")):
@@ -309,8 +309,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _robustness(args: argparse.Namespace, run_dir, policy, options: dict) -> int:
-    from prosthetic_grasp.experiments.checkpoint import atomic_write_text
-    from prosthetic_grasp.experiments.robustness import (
+    from prosthetic_grasp.experiments.atomic_files import atomic_write_text
+    from prosthetic_grasp.experiments.studies.robustness import (
         check_families,
         families_for,
         robustness_grid,
@@ -343,7 +343,7 @@ ENGINES = ("local", "ray")
 
 
 def _experiment_parser(sub: argparse._SubParsersAction) -> None:
-    from prosthetic_grasp.experiments.sweeps import EXPERIMENTS
+    from prosthetic_grasp.experiments.studies.sweeps import EXPERIMENTS
 
     p = sub.add_parser("experiment", help="reproduce a figure of the paper over seeds (resumable sweep)")
     p.add_argument("name", choices=list(EXPERIMENTS), help="fig4a: RL vs RL+IL; fig4b: beta; fig4c: observation sets")
@@ -374,9 +374,9 @@ def _experiment_parser(sub: argparse._SubParsersAction) -> None:
 def _cmd_experiment(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from prosthetic_grasp.experiments import sweeps
-    from prosthetic_grasp.experiments.config import ConfigError, field_types
-    from prosthetic_grasp.experiments.sweep_statistics import figure_png, markdown_table, summarize
+    from prosthetic_grasp.experiments.studies import sweeps
+    from prosthetic_grasp.experiments.studies.sweep_statistics import figure_png, markdown_table, summarize
+    from prosthetic_grasp.experiments.training.config import ConfigError, field_types
 
     if args.engine not in ENGINES:
         raise UsageError(f"unknown engine {args.engine!r}; choose one of {', '.join(ENGINES)}")
@@ -389,7 +389,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     if args.engine == "ray":
         import importlib.util
 
-        from prosthetic_grasp.experiments.ray_engine import RayEngineError, _probe
+        from prosthetic_grasp.experiments.studies.ray_engine import RayEngineError, _probe
 
         if importlib.util.find_spec("ray") is None:
             raise UsageError("--engine ray needs Ray: pip install 'prosthetic-grasp[ray]'")
@@ -445,7 +445,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     if args.report_only:
         results = []
     elif args.engine == "ray":
-        from prosthetic_grasp.experiments.ray_engine import RayEngineError, run_ray
+        from prosthetic_grasp.experiments.studies.ray_engine import RayEngineError, run_ray
 
         try:
             results = run_ray(out, trials, base, workers, args.address, on_done=lambda r: bar.update(1))
@@ -464,7 +464,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     sweeps.write_results_csv(rows, out / "results.csv")
     if rows:
         summary = summarize(rows, settings)
-        from prosthetic_grasp.experiments.checkpoint import atomic_write_text
+        from prosthetic_grasp.experiments.atomic_files import atomic_write_text
 
         atomic_write_text(out / "summary.json", json.dumps(summary, indent=1))
         atomic_write_text(out / "summary.md", markdown_table(summary))
@@ -545,7 +545,7 @@ def _export_parser(sub: argparse._SubParsersAction) -> None:
 def _cmd_export(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from prosthetic_grasp.experiments.export import FORMATS, export_policy, missing_requirement
+    from prosthetic_grasp.experiments.deployment.export import FORMATS, export_policy, missing_requirement
 
     problem = missing_requirement(args.format)
     if problem:
@@ -575,7 +575,7 @@ def _cmd_demos(args: argparse.Namespace) -> int:
 
     if importlib.util.find_spec("minari") is None:
         raise UsageError("demos needs minari: pip install 'prosthetic-grasp[demos]'")
-    from prosthetic_grasp.experiments.demos import record_demos
+    from prosthetic_grasp.experiments.datasets.demos import record_demos
 
     options = _env_options(args)
     _make_env(options).close()  # a bad option fails here, before any episode
@@ -583,7 +583,7 @@ def _cmd_demos(args: argparse.Namespace) -> int:
         path = record_demos(args.out, args.episodes, args.seed, options)
     except FileExistsError as exc:
         raise UsageError(str(exc)) from None
-    from prosthetic_grasp.experiments.demos import open_dataset
+    from prosthetic_grasp.experiments.datasets.demos import open_dataset
 
     meta = open_dataset(path).storage.metadata
     print(f"dataset {meta['dataset_id']}: {meta['total_episodes']} episodes, {meta['total_steps']} steps, "

@@ -21,8 +21,8 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
-from prosthetic_grasp.experiments import sweeps
-from prosthetic_grasp.experiments.checkpoint import atomic_write_text
+from prosthetic_grasp.experiments.atomic_files import atomic_write_text
+from prosthetic_grasp.experiments.studies import sweeps
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 

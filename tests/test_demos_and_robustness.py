@@ -8,10 +8,10 @@ import pytest
 from prosthetic_grasp.cli import main
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.env.options import EnvOptions
-from prosthetic_grasp.experiments.config import make_config
-from prosthetic_grasp.experiments.demos import demo_transitions, open_dataset, record_demos
-from prosthetic_grasp.experiments.robustness import GRID, robustness_grid
-from prosthetic_grasp.experiments.training import Trainer
+from prosthetic_grasp.experiments.datasets.demos import demo_transitions, open_dataset, record_demos
+from prosthetic_grasp.experiments.studies.robustness import GRID, robustness_grid
+from prosthetic_grasp.experiments.training.config import make_config
+from prosthetic_grasp.experiments.training.trainer import Trainer
 from prosthetic_grasp.expert import ScriptedExpert
 
 TINY = {"frames": 400, "learning_starts": 200, "epoch_frames": 200, "test_every_epochs": 1, "test_episodes": 1,

@@ -11,9 +11,9 @@ from prosthetic_grasp.agent.networks import TanhGaussianPolicy
 from prosthetic_grasp.agent.normalization import ObservationNormalizer
 from prosthetic_grasp.cli import main
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
-from prosthetic_grasp.experiments.config import TrainConfig
-from prosthetic_grasp.experiments.export import export_policy
-from prosthetic_grasp.experiments.trained_policy import TrainedPolicy, policy_payload
+from prosthetic_grasp.experiments.deployment.export import export_policy
+from prosthetic_grasp.experiments.training.config import TrainConfig
+from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy, policy_payload
 from prosthetic_grasp.expert import ScriptedExpert
 from prosthetic_grasp.runtime import GraspController
 

@@ -11,9 +11,9 @@ from conftest import make_batch
 from prosthetic_grasp.agent.fused_sac import FusedSAC
 from prosthetic_grasp.agent.sac import SACSettings
 from prosthetic_grasp.cli import main
-from prosthetic_grasp.experiments import config as config_module
-from prosthetic_grasp.experiments.config import make_config
-from prosthetic_grasp.experiments.training import Trainer
+from prosthetic_grasp.experiments.training import config as config_module
+from prosthetic_grasp.experiments.training.config import make_config
+from prosthetic_grasp.experiments.training.trainer import Trainer
 
 
 def _batch(n=16, n_obs=3, seed=0, n_expert=6):
@@ -167,7 +167,7 @@ def test_best_policy_ties_in_success_go_to_the_higher_return(tmp_path, monkeypat
 def test_fast_preset_learns_to_grasp_within_100_episodes(tmp_path):
     from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
     from prosthetic_grasp.experiments.rollout import run_episodes
-    from prosthetic_grasp.experiments.trained_policy import TrainedPolicy
+    from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy
 
     out = tmp_path / "fast"
     assert main(["train", "--no-progress", "--preset", "fast", "--seed", "1", "--out", str(out)]) == 0

@@ -5,7 +5,7 @@ import csv
 import pytest
 
 from prosthetic_grasp.cli import main
-from prosthetic_grasp.experiments.sweeps import make_trials, trial_dir
+from prosthetic_grasp.experiments.studies.sweeps import make_trials, trial_dir
 
 pytest.importorskip("ray")
 

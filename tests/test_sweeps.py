@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from prosthetic_grasp.cli import main
-from prosthetic_grasp.experiments.sweeps import make_trials, trial_dir
+from prosthetic_grasp.experiments.studies.sweeps import make_trials, trial_dir
 
 TINY_SET = ["--set=learning_starts=100", "--set=epoch_frames=100", "--set=test_every_epochs=1",
             "--set=test_episodes=1", "--set=hidden=32", "--set=buffer_size=5000", "--set=batch_size=32"]  # fmt: skip

@@ -14,9 +14,9 @@ import pytest
 import torch
 
 from prosthetic_grasp.cli import main
-from prosthetic_grasp.experiments.checkpoint import list_checkpoints, load_checkpoint
-from prosthetic_grasp.experiments.config import make_config
-from prosthetic_grasp.experiments.training import Trainer
+from prosthetic_grasp.experiments.training.checkpoint import list_checkpoints, load_checkpoint
+from prosthetic_grasp.experiments.training.config import make_config
+from prosthetic_grasp.experiments.training.trainer import Trainer
 
 TINY = dict(
     frames=600, learning_starts=100, epoch_frames=100, test_every_epochs=2, test_episodes=1,
@@ -184,7 +184,7 @@ def test_nan_loss_stops_with_a_named_error_keeping_the_last_checkpoint(tmp_path,
 def test_shortened_paper_run_learns_to_grasp_far_more_often_than_random(tmp_path):
     from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
     from prosthetic_grasp.experiments.rollout import run_episodes
-    from prosthetic_grasp.experiments.trained_policy import TrainedPolicy
+    from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy
     from prosthetic_grasp.expert import RandomPolicy
 
     out = tmp_path / "run"
@@ -208,7 +208,7 @@ def test_figure_commands_from_a_run(tmp_path, capsys):
 
 
 def test_a_run_directory_is_trained_by_one_process_at_a_time(tmp_path, capsys):
-    from prosthetic_grasp.experiments.training import RunInUseError
+    from prosthetic_grasp.experiments.training.trainer import RunInUseError
 
     first = Trainer(make_config(seed=0, **TINY), tmp_path / "run")
     first.lock()

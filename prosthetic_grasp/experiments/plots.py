@@ -12,7 +12,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from prosthetic_grasp.experiments.checkpoint import atomic_write_bytes  # noqa: E402
+from prosthetic_grasp.experiments.atomic_files import atomic_write_bytes  # noqa: E402
 
 MAX_RETURN = 43  # the paper's largest episode return
 

@@ -11,7 +11,7 @@ import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
-from prosthetic_grasp.experiments.checkpoint import atomic_path
+from prosthetic_grasp.experiments.atomic_files import atomic_path
 
 Policy = Callable[[np.ndarray, Mapping[str, Any]], np.ndarray]
 """A policy maps (observation, info) to an action."""

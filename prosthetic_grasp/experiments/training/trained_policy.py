@@ -11,8 +11,8 @@ import torch
 
 from prosthetic_grasp.agent.networks import TanhGaussianPolicy
 from prosthetic_grasp.agent.normalization import ObservationNormalizer, normalize
-from prosthetic_grasp.experiments.checkpoint import CorruptCheckpointError, load_checkpoint
-from prosthetic_grasp.experiments.config import env_of
+from prosthetic_grasp.experiments.training.checkpoint import CorruptCheckpointError, load_checkpoint
+from prosthetic_grasp.experiments.training.config import env_of
 
 
 def policy_payload(policy_state: dict, normalizer: ObservationNormalizer, config: dict, **extra: Any) -> dict:

@@ -160,7 +160,7 @@ def _check_dataset(c: TrainConfig) -> None:
     from prosthetic_grasp.env.observations import obs_set_size
 
     try:
-        from prosthetic_grasp.experiments.demos import open_dataset
+        from prosthetic_grasp.experiments.datasets.demos import open_dataset
 
         dataset = open_dataset(c.expert_dataset)
     except ImportError:

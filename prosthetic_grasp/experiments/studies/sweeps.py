@@ -22,10 +22,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from prosthetic_grasp.experiments.checkpoint import atomic_write_text, prune_checkpoints
+from prosthetic_grasp.experiments.atomic_files import atomic_write_text
+from prosthetic_grasp.experiments.training.checkpoint import prune_checkpoints
 
 if TYPE_CHECKING:
-    from prosthetic_grasp.experiments.config import TrainConfig
+    from prosthetic_grasp.experiments.training.config import TrainConfig
 
 BETAS = (0.0, 0.1, 0.3, 0.5, 0.7, 0.9, 1.0)
 EXPERIMENTS: dict[str, list[tuple[str, dict[str, Any]]]] = {
@@ -65,7 +66,7 @@ def trial_dir(out: Path, trial: Trial) -> Path:
 
 def trial_config(trial: Trial, base: dict[str, Any]) -> TrainConfig:
     """The validated config one trial trains: the sweep's base, the setting's overrides, the seed."""
-    from prosthetic_grasp.experiments.config import make_config
+    from prosthetic_grasp.experiments.training.config import make_config
 
     return make_config(**{**base, **dict(trial.overrides), "seed": trial.seed})
 
@@ -80,7 +81,7 @@ IMPLEMENTATION_FIELDS = ("fused_update", "torch_threads")
 
 def _learning_config(config: dict[str, Any]) -> str:
     """A trial's config as a key: defaults filled in for fields older versions did not save."""
-    from prosthetic_grasp.experiments.config import TrainConfig
+    from prosthetic_grasp.experiments.training.config import TrainConfig
 
     full = TrainConfig.from_dict(config).as_dict()
     return json.dumps({k: v for k, v in sorted(full.items()) if k not in IMPLEMENTATION_FIELDS}, sort_keys=True)
@@ -99,7 +100,7 @@ def reuse_finished(out: Path, trials: list[Trial], base: dict[str, Any], sources
     Files are hard-linked where the filesystem allows, else copied; returns the names of the trials reused."""
     if not sources:
         return []
-    from prosthetic_grasp.experiments.training import LOCK_NAME
+    from prosthetic_grasp.experiments.training.trainer import LOCK_NAME
 
     finished: dict[str, Path] = {}
     for source in sources:
@@ -124,7 +125,7 @@ def reuse_finished(out: Path, trials: list[Trial], base: dict[str, Any], sources
 
 def run_trial(out: Path, trial: Trial, base: dict[str, Any]) -> dict[str, Any]:
     """Train (or resume) one trial to its budget; returns where it ended. Runs in a worker process."""
-    from prosthetic_grasp.experiments.training import Trainer
+    from prosthetic_grasp.experiments.training.trainer import Trainer
 
     run_dir = trial_dir(out, trial)
     if is_finished(out, trial):

@@ -16,7 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from prosthetic_grasp.experiments.sweeps import Trial, is_finished, run_trial
+from prosthetic_grasp.experiments.studies.sweeps import Trial, is_finished, run_trial
 
 
 class RayEngineError(RuntimeError):

@@ -17,8 +17,8 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from prosthetic_grasp.experiments.checkpoint import atomic_path, atomic_write_bytes
-from prosthetic_grasp.experiments.trained_policy import TrainedPolicy
+from prosthetic_grasp.experiments.atomic_files import atomic_path, atomic_write_bytes
+from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy
 from prosthetic_grasp.runtime import INPUT_NAME, METADATA_KEY, OUTPUT_NAME
 
 FORMATS: dict[str, str] = {"onnx": ".onnx", "torchscript": ".pt"}

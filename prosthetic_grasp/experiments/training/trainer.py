@@ -28,16 +28,11 @@ from prosthetic_grasp.agent.normalization import ObservationNormalizer
 from prosthetic_grasp.agent.replay_buffer import ReplayBuffer, sample_mixed
 from prosthetic_grasp.agent.sac import SAC, SACSettings
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
-from prosthetic_grasp.experiments.checkpoint import (
-    atomic_write_bytes,
-    atomic_write_text,
-    load_latest_valid,
-    package_versions,
-    save_checkpoint,
-)
-from prosthetic_grasp.experiments.config import ConfigError, TrainConfig
+from prosthetic_grasp.experiments.atomic_files import atomic_write_bytes, atomic_write_text
 from prosthetic_grasp.experiments.rollout import run_episode
-from prosthetic_grasp.experiments.trained_policy import policy_payload
+from prosthetic_grasp.experiments.training.checkpoint import load_latest_valid, package_versions, save_checkpoint
+from prosthetic_grasp.experiments.training.config import ConfigError, TrainConfig
+from prosthetic_grasp.experiments.training.trained_policy import policy_payload
 from prosthetic_grasp.expert.scripted_expert import ScriptedExpert
 
 EXPERT_SEED_OFFSET = 1_000_003  # the expert's environment draws its own reaches
@@ -86,6 +81,15 @@ class _Stream:
     episodes: int = 0
     episode_return: float = 0.0
     expert_lead: float = 0.0  # the expert acts while the normalized distance is above this (0: never)
+
+
+class _StreamUnpickler(pickle.Unpickler):
+    """Reads the streams of checkpoints from before 0.3.0, when this module was experiments/training.py."""
+
+    def find_class(self, module: str, name: str) -> Any:
+        if module == "prosthetic_grasp.experiments.training":
+            module = __name__
+        return super().find_class(module, name)
 
 
 class Trainer:
@@ -137,7 +141,7 @@ class Trainer:
     # Collection.
     def _fill_expert_buffer(self, path: str) -> None:
         """D' from a recorded Minari dataset instead of live expert steps (the expert stream stays idle)."""
-        from prosthetic_grasp.experiments.demos import demo_transitions
+        from prosthetic_grasp.experiments.datasets.demos import demo_transitions
 
         demos, _ = demo_transitions(path)
         if len(demos["obs"]) > self.expert_buffer.capacity:
@@ -363,7 +367,7 @@ class Trainer:
         random.setstate(state["python_rng"])
         np.random.set_state(state["numpy_rng"])
         torch.set_rng_state(state["torch_rng"])
-        self.agent_stream, self.expert_stream = pickle.loads(state["streams"])
+        self.agent_stream, self.expert_stream = _StreamUnpickler(io.BytesIO(state["streams"])).load()
         counters = state["counters"]
         self.frames, self.tests = counters["frames"], counters["tests"]
         self.wall_time, self.best_test_success = counters["wall_time"], counters["best_test_success"]

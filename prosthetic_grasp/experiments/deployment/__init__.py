@@ -1,0 +1,1 @@
+"""Deployment: a trained policy written as one standalone file for `prosthetic_grasp.runtime`."""

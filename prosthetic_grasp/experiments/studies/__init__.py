@@ -1,0 +1,1 @@
+"""Studies over many runs: seed sweeps of the paper's figures, their statistics, and the robustness grid."""

@@ -1,0 +1,92 @@
+"""The import rules of the package's parts (prosthetic_grasp/experiments/__init__.py states them)."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "prosthetic_grasp"
+SHARED = "experiments.shared"
+
+ALLOWED: dict[str, set[str]] = {
+    "env": {"env"},
+    "expert": {"env", "expert"},
+    "agent": {"agent"},
+    "runtime": {"runtime"},
+    "system_info": {"env"},
+    SHARED: {"env", "expert", SHARED},
+    "experiments.datasets": {"env", "expert", SHARED, "experiments.datasets"},
+    "experiments.training": {
+        "agent",
+        "env",
+        "expert",
+        "system_info",
+        SHARED,
+        "experiments.datasets",
+        "experiments.training",
+    },  # fmt: skip
+    "experiments.studies": {
+        "agent",
+        "env",
+        "expert",
+        "system_info",
+        SHARED,
+        "experiments.datasets",
+        "experiments.training",
+        "experiments.studies",
+    },  # fmt: skip
+    "experiments.deployment": {"agent", "runtime", SHARED, "experiments.training", "experiments.deployment"},
+}
+
+
+def part(module: str) -> str:
+    """The part a dotted module name (below prosthetic_grasp) belongs to."""
+    names = module.split(".")
+    if names == [""] or names[0] in ("__init__", ""):
+        return "root"
+    if names[0] == "experiments":
+        if len(names) > 2 or (len(names) == 2 and names[1] in ("training", "studies", "deployment", "datasets")):
+            return "experiments." + names[1]
+        return SHARED
+    return names[0]
+
+
+def imported_parts(path: Path) -> set[tuple[str, int]]:
+    """(part, line) of each prosthetic_grasp module the file imports, at any depth (lazy imports too)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module == "prosthetic_grasp":  # a part, or the root's names
+            names = [f"prosthetic_grasp.{a.name}" if (PACKAGE / a.name).exists() or (PACKAGE / f"{a.name}.py").exists()
+                     else "prosthetic_grasp" for a in node.names]  # fmt: skip
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names = [node.module]
+        else:
+            continue
+        for name in names:
+            if name == "prosthetic_grasp" or name.startswith("prosthetic_grasp."):
+                found.add((part(name.removeprefix("prosthetic_grasp").lstrip(".")), node.lineno))
+    return found
+
+
+MODULES = sorted(p for p in PACKAGE.rglob("*.py") if p.name != "cli.py" and p.parent != PACKAGE or
+                 p.name in ("runtime.py", "system_info.py"))  # fmt: skip
+
+
+@pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_each_part_imports_only_what_its_rules_allow(path: Path):
+    own = part(".".join(path.relative_to(PACKAGE).with_suffix("").parts))
+    assert own in ALLOWED, f"{path} belongs to no part with import rules"
+    allowed = ALLOWED[own] | {"root"}  # the package's __init__ (version, environment id) imports no part
+    wrong = sorted((p, line) for p, line in imported_parts(path) if p not in allowed)
+    assert not wrong, f"{path.relative_to(PACKAGE)} ({own}) imports {wrong}"
+
+
+def test_the_controller_runtime_needs_no_torch():
+    tree = ast.parse((PACKAGE / "runtime.py").read_text())
+    modules = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    modules |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
+    assert not {m for m in modules if m.split(".")[0] in ("torch", "mujoco", "gymnasium")}
