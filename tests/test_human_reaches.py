@@ -231,7 +231,7 @@ def test_cli_rollout_on_human_reaches_and_a_lab_directory(capsys, lab_dir):
         (["--transport", "human", "--subjects", "09"], "unknown subject 09"),
         (["--transport", "human", "--start-styles", "up"], "unknown start style up"),
         (["--transport", "human", "--subjects", "01", "--reach-ids", "02_fl_01"], "no recording matches"),
-        (["--transport", "human", "--time-stretch", "0"], "time_stretch=0.0 must be a finite number > 0"),
+        (["--transport", "human", "--time-stretch", "0"], "--time-stretch=0.0 must be a finite number > 0"),
         (["--transport", "human", "--reaches", "/nonexistent"], "does not exist"),
         (["--subjects", "01"], "--subjects needs --transport human"),
         (["--transport", "walk"], "unknown transport 'walk'"),

@@ -28,7 +28,14 @@ MIN_JERK_ONLY: tuple[str, ...] = ("transport_duration", "speed_profile", "latera
 
 
 class EnvOptionError(ValueError):
-    """An environment option that cannot work, in one line naming the option, the value and what is allowed."""
+    """An environment option that cannot work, in one line naming the option, the value and what is allowed.
+
+    `option` is the name of the option at fault, when there is one (the command line names its flag).
+    """
+
+    def __init__(self, message: str, option: str | None = None) -> None:
+        super().__init__(message)
+        self.option = option
 
 
 def option(
@@ -98,11 +105,16 @@ class EnvOptions:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            object.__setattr__(self, f.name, _checked(f, getattr(self, f.name)))
+            try:
+                object.__setattr__(self, f.name, _checked(f, getattr(self, f.name)))
+            except EnvOptionError as exc:
+                exc.option = f.name
+                raise
         if self.transport != "human":
             given = [name for name in REACH_SELECTION if getattr(self, name)]
             if given:
-                raise EnvOptionError(f"{given[0]} needs transport='human' (got {given[0]}={getattr(self, given[0])!r})")
+                raise EnvOptionError(f"{given[0]} needs transport='human' (got {given[0]}={getattr(self, given[0])!r})",
+                                     option=given[0])  # fmt: skip
         randomization = self.domain_randomization()
         if self.transport == "human" and set(MIN_JERK_ONLY) & set(randomization.enabled):
             raise EnvOptionError(f"randomization of {', '.join(MIN_JERK_ONLY)} needs transport='min_jerk'")

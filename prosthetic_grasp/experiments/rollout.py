@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -151,3 +151,62 @@ def write_frame_strip(frames: list[np.ndarray], path: str | Path, approach_steps
     with atomic_path(path) as tmp:
         imageio.imwrite(tmp, strip, format="PNG")
     return path
+
+
+def find_grasp(
+    env: gym.Env, policy: Policy, known: Sequence[EpisodeRecord] = (), seeds: Iterable[int] = ()
+) -> EpisodeRecord | None:
+    """A successful episode with frames: a rendered one of `known`, else the first success of `known`, then of
+    `seeds`, run again rendered; None when none succeeds."""
+    rendered = next((e for e in known if e.success and e.frames), None)
+    if rendered is not None:
+        return rendered
+    seed = next((e.seed for e in known if e.success), None)
+    if seed is None:
+        seed = next((s for s in seeds if run_episode(env, policy, s).success), None)
+    return None if seed is None else run_episode(env, policy, seed, render=True)
+
+
+def check_output_file(flag: str, path: str | Path | None, suffixes: tuple[str, ...]) -> None:
+    """ValueError naming `flag` unless `path` is None or ends in one of `suffixes` (before any episode runs)."""
+    if path is not None and not str(path).lower().endswith(suffixes):
+        raise ValueError(f"{flag} {str(path)!r} must end in {' or '.join(suffixes)}")
+
+
+def record_rollouts(
+    env: gym.Env,
+    policy: Policy,
+    episodes: int,
+    seed: int,
+    *,
+    video: str | Path | None = None,
+    video_episodes: int = 3,
+    frames: str | Path | None = None,
+    description: str = "episodes",
+) -> tuple[RolloutSummary, bool]:
+    """`run_episodes`, with the first `video_episodes` written to `video` (.mp4/.gif) and four frames of a
+    grasp to `frames` (.png). Returns the summary and whether the frames show a success (False: a failed
+    episode, as none succeeded; also False without `frames`)."""
+    check_output_file("--video", video, (".mp4", ".gif"))
+    check_output_file("--frames", frames, (".png",))
+    n_render = min(video_episodes, episodes) if video else 0
+    summary = run_episodes(env, policy, episodes, seed, render_episodes=n_render, description=description)
+    if video:
+        write_video([f for e in summary.episodes[:n_render] for f in e.frames], video, fps=env.metadata["render_fps"])
+    shown = False
+    if frames:
+        grasp = find_grasp(env, policy, summary.episodes)
+        shown = grasp is not None
+        if grasp is None:
+            grasp = next((e for e in summary.episodes if e.frames), None) or run_episode(env, policy, seed, render=True)
+        write_frame_strip(grasp.frames, frames)
+    return summary, shown
+
+
+def reach_summary(env: gym.Env) -> dict[str, Any]:
+    """For recorded reaches: which reaches (names, or their count above 16) and subjects the episodes drew from."""
+    reaches = env.unwrapped.reaches
+    if not reaches:
+        return {}
+    return {"reaches": [r.name for r in reaches] if len(reaches) <= 16 else len(reaches),
+            "subjects": sorted({r.subject for r in reaches})}  # fmt: skip

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -27,3 +27,18 @@ class AlwaysClosePolicy:
 
     def __call__(self, obs: np.ndarray, info: Mapping[str, Any]) -> np.ndarray:
         return np.ones(self.n_actions, dtype=np.float32)
+
+
+def scripted_policy(name: str, n_actions: int, seed: int = 0) -> Callable[[np.ndarray, Mapping[str, Any]], np.ndarray]:
+    """A scripted policy by name (`SCRIPTED_POLICIES`): expert, random (seeded) or close."""
+    from prosthetic_grasp.expert.scripted_expert import ScriptedExpert
+
+    if name not in SCRIPTED_POLICIES:
+        raise ValueError(f"unknown policy {name!r}; choose one of {', '.join(SCRIPTED_POLICIES)}")
+    if name == "expert":
+        return ScriptedExpert(n_actions=n_actions)
+    return RandomPolicy(n_actions=n_actions, seed=seed) if name == "random" else AlwaysClosePolicy(n_actions=n_actions)
+
+
+SCRIPTED_POLICIES: tuple[str, ...] = ("expert", "random", "close")
+"""The names `scripted_policy` (and `prosthetic-grasp rollout --policy`) accept."""

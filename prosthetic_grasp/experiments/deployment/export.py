@@ -52,10 +52,13 @@ def missing_requirement(fmt: str) -> str | None:
 
 
 def export_policy(policy: TrainedPolicy, fmt: str, out: str | Path, source: str = "") -> Path:
-    """Write `policy` to `out` in `fmt` (atomically); returns the path."""
+    """Write `policy` to `out` in `fmt` (atomically); returns the path. ValueError, before anything is
+    written, for an unknown format, a missing package or a file name that does not suit the format."""
     problem = missing_requirement(fmt)
     if problem:
         raise ValueError(problem)
+    if not str(out).endswith(FORMATS[fmt]):
+        raise ValueError(f"--out {str(out)!r} must end in {FORMATS[fmt]} for --format {fmt}")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     module = DeployablePolicy(policy).eval()

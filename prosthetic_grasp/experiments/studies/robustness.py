@@ -6,6 +6,7 @@ values). Every cell runs the same seeds for both policies, so their difference i
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -16,6 +17,7 @@ from tqdm import tqdm
 from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
 from prosthetic_grasp.env.options import MIN_JERK_ONLY, EnvOptions
 from prosthetic_grasp.env.randomization import DomainRandomization
+from prosthetic_grasp.experiments.atomic_files import atomic_write_text
 from prosthetic_grasp.experiments.plots import plt, save_figure
 from prosthetic_grasp.experiments.rollout import Policy, run_episode
 
@@ -112,6 +114,24 @@ def robustness_grid(
                          "mean_return": sum(r.episode_return for r in records) / episodes,
                          "episodes": episodes, "diverged": diverged})  # fmt: skip
         env.close()
+    return rows
+
+
+def run_robustness(
+    run_dir: Path, policy: Policy, options: EnvOptions, episodes: int = 30, seed: int = 50_000_000,
+    families: str | None = None,
+) -> list[dict[str, Any]]:
+    """`evaluate --robustness`: the grid for a run's `policy` and the expert, written to RUN_DIR/robustness.json
+    and robustness.png. `families` is comma-separated (None: all that apply to the transport)."""
+    from prosthetic_grasp.expert import ScriptedExpert
+
+    names = [f.strip() for f in (families or "").split(",") if f.strip()]
+    chosen = check_families(names, options.transport) if names else families_for(options.transport)
+    ProstheticGraspEnv(options).close()  # a bad option fails here, before any episode
+    policies = {"trained": lambda n: policy, "expert": lambda n: ScriptedExpert(n_actions=n)}
+    rows = robustness_grid(options, policies, episodes, seed, chosen)
+    atomic_write_text(run_dir / "robustness.json", json.dumps(rows, indent=1))
+    robustness_png(rows, run_dir / "robustness.png", title=f"{run_dir.name}: success under perturbations")
     return rows
 
 

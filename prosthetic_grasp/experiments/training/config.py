@@ -115,21 +115,6 @@ PRESETS: dict[str, dict[str, Any]] = {
 """Overrides of the TrainConfig defaults for each named preset."""
 
 
-def field_docs() -> dict[str, str]:
-    """The one-line help of each learning field of TrainConfig (used for --help)."""
-    return {f.name: f.metadata["help"] for f in fields(TrainConfig) if f.name != "env"}
-
-
-def field_types() -> dict[str, type]:
-    """The scalar type of each learning field (int, float, bool or str)."""
-    out: dict[str, type] = {}
-    for f in fields(TrainConfig):
-        t = str(f.type)
-        if f.name != "env":
-            out[f.name] = bool if "bool" in t else int if "int" in t else float if "float" in t else str
-    return out
-
-
 def make_config(preset: str = "paper", **overrides: Any) -> TrainConfig:
     """A validated config: the preset's values, then `overrides` (None values are ignored).
 

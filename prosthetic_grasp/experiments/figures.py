@@ -1,0 +1,44 @@
+"""The paper's figures of one policy: Fig. 2 (four frames of a grasp) and Fig. 3 (closure against distance)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+from prosthetic_grasp.env.options import EnvOptions
+from prosthetic_grasp.experiments.plots import state_space_png
+from prosthetic_grasp.experiments.rollout import Policy, find_grasp, run_episodes, write_frame_strip
+from prosthetic_grasp.expert import ScriptedExpert
+
+FIGURES: tuple[str, ...] = ("frames", "state-space")
+GRASP_TRIES = 20
+"""Episodes `grasp_frames_figure` tries for a successful grasp."""
+
+
+class NoGraspError(RuntimeError):
+    """The policy succeeded in none of the episodes tried: there is no grasp to show."""
+
+
+def grasp_frames_figure(policy: Policy, options: EnvOptions, seed: int, out: Path) -> Path:
+    """Fig. 2: four frames of the first successful episode among seeds seed .. seed + 19 (only it rendered)."""
+    env = ProstheticGraspEnv(options, render_mode="rgb_array")
+    try:
+        grasp = find_grasp(env, policy, seeds=range(seed, seed + GRASP_TRIES))
+    finally:
+        env.close()
+    if grasp is None:
+        raise NoGraspError(f"the policy succeeded in none of {GRASP_TRIES} episodes: no grasp to show")
+    return write_frame_strip(grasp.frames, out)
+
+
+def state_space_figure(policy: Policy, options: EnvOptions, episodes: int, seed: int, out: Path, title: str) -> Path:
+    """Fig. 3: closure h against normalized distance d of the expert's and the policy's episodes (same seeds)."""
+    env = ProstheticGraspEnv(options)
+    expert = ScriptedExpert(n_actions=env.action_space.shape[0])
+    groups = {
+        "expert": run_episodes(env, expert, episodes, seed, description="expert").episodes,
+        "learned": run_episodes(env, policy, episodes, seed, description="learned").episodes,
+    }
+    env.close()
+    state_space_png(groups, out, title=title)
+    return out

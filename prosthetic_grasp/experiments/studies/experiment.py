@@ -1,0 +1,155 @@
+"""One figure experiment end to end (`prosthetic-grasp experiment`): check the request, run the sweep's
+unfinished trials on an engine, and write its table, summary and figure from the trials finished so far."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from prosthetic_grasp.experiments.atomic_files import atomic_write_text
+from prosthetic_grasp.experiments.studies import sweeps
+from prosthetic_grasp.experiments.studies.sweep_statistics import figure_png, markdown_table, summarize
+from prosthetic_grasp.experiments.training.config import ConfigError
+
+ENGINES: tuple[str, ...] = ("local", "ray")
+
+
+class ExperimentError(ValueError):
+    """A request that cannot run (bad engine, workers, reuse source, base setting); nothing was trained."""
+
+
+@dataclass
+class ExperimentReport:
+    """What an experiment did and where its results are."""
+
+    out: Path
+    trials: int
+    finished: int
+    reused: list[str] = field(default_factory=list)
+    failed: list[dict[str, Any]] = field(default_factory=list)
+    summary: dict[str, Any] = field(default_factory=dict)
+    files: list[Path] = field(default_factory=list)
+
+
+def _check_engine(engine: str, workers: int, address: str | None) -> None:
+    if engine not in ENGINES:
+        raise ExperimentError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
+    if address is not None and engine != "ray":
+        raise ExperimentError("--address needs --engine ray")
+    cores = sweeps.default_workers()
+    if workers > cores and address is None:
+        raise ExperimentError(
+            f"--workers {workers} is more than the {cores} cores this machine gives; use at most {cores}"
+        )
+    if engine == "ray":
+        from prosthetic_grasp.experiments.studies.ray_engine import RayEngineError, _probe
+
+        if importlib.util.find_spec("ray") is None:
+            raise ExperimentError("--engine ray needs Ray: pip install 'prosthetic-grasp[ray]'")
+        if address and address != "auto":
+            try:
+                _probe(address)
+            except RayEngineError as exc:
+                raise ExperimentError(str(exc)) from None
+
+
+def _check_request(name: str, trials: list[sweeps.Trial], base: dict[str, Any], out: Path, sources: Sequence[Path],
+                   report_only: bool) -> None:  # fmt: skip
+    varied = sorted({k for t in trials for k, _ in t.overrides} & (set(base) | {"seed"}))
+    if varied:
+        raise ExperimentError(f"{name} sets {varied[0]} itself in each trial; drop --set {varied[0]}=...")
+    try:  # every trial's config is checked before any trial starts
+        for t in trials:
+            sweeps.trial_config(t, base)
+    except ConfigError as exc:
+        raise ExperimentError(str(exc)) from None
+    for source in sources:
+        if not (source / "trials").is_dir():
+            raise ExperimentError(f"--reuse {source}: no trials/ directory there; give an experiment directory")
+        if source.resolve() == out.resolve():
+            raise ExperimentError(f"--reuse {source} is this sweep's own --out; give another experiment directory")
+    if report_only and not (out / "trials").is_dir():
+        raise ExperimentError(f"--report-only: {out} has no trials yet; run the experiment first")
+
+
+def run_experiment(
+    name: str,
+    seeds: int = 5,
+    *,
+    base: dict[str, Any] | None = None,
+    out: Path | None = None,
+    workers: int | None = None,
+    engine: str = "local",
+    address: str | None = None,
+    reuse: Sequence[Path] = (),
+    report_only: bool = False,
+    progress: bool = True,
+) -> ExperimentReport:
+    """Run (or resume) experiment `name` over `seeds` seeds in `out` (default runs/<name>).
+
+    Args:
+        base: train config settings for every trial (a budget, `test_episodes`, environment options, ...).
+        workers: trials at once (default: this machine's cores).
+        reuse: other sweep directories whose finished trials of the same config are taken instead of retrained.
+        report_only: train nothing; write the results of the trials finished so far.
+    Raises:
+        ExperimentError: before anything is trained or written.
+    """
+    base = dict(base or {})
+    workers = workers or sweeps.default_workers()
+    out = Path(out or f"runs/{name}")
+    sources = [Path(d) for d in reuse]
+    _check_engine(engine, workers, address)
+    try:
+        trials = sweeps.make_trials(name, seeds)
+    except ValueError as exc:
+        raise ExperimentError(str(exc)) from None
+    _check_request(name, trials, base, out, sources, report_only)
+    try:
+        sweeps.check_or_write_spec(out, sweeps.sweep_spec(name, seeds, base))
+    except ValueError as exc:
+        raise ExperimentError(str(exc)) from None
+    report = ExperimentReport(out, trials=len(trials), finished=0)
+    report.reused = sweeps.reuse_finished(out, trials, base, sources)
+
+    finished = sum(sweeps.is_finished(out, t) for t in trials)
+    bar = tqdm(total=len(trials), initial=finished, unit="trial", desc=name, disable=report_only or not progress)
+    try:
+        if report_only:
+            results: list[dict[str, Any]] = []
+        elif engine == "ray":
+            from prosthetic_grasp.experiments.studies.ray_engine import RayEngineError, run_ray
+
+            try:
+                results = run_ray(out, trials, base, workers, address, on_done=lambda r: bar.update(1))
+            except RayEngineError as exc:
+                raise ExperimentError(str(exc)) from None
+        else:
+            results = sweeps.run_local(out, trials, base, workers, on_done=lambda r: bar.update(1))
+    finally:
+        bar.close()
+    report.failed = [r for r in results if r["status"] == "failed"]
+    report.finished = sum(sweeps.is_finished(out, t) for t in trials)
+    _write_results(report, name, trials)
+    return report
+
+
+def _write_results(report: ExperimentReport, name: str, trials: list[sweeps.Trial]) -> None:
+    """results.csv always; summary.json, summary.md and the figure once a trial has finished."""
+    out = report.out
+    rows = sweeps.collect_results(out, trials)
+    sweeps.write_results_csv(rows, out / "results.csv")
+    report.files = [out / "results.csv"]
+    if rows:
+        settings = [label for label, _ in sweeps.EXPERIMENTS[name]]
+        report.summary = summarize(rows, settings)
+        atomic_write_text(out / "summary.json", json.dumps(report.summary, indent=1))
+        atomic_write_text(out / "summary.md", markdown_table(report.summary))
+        figure_png(rows, settings, out / f"{name}.png", title=f"{name}: test return over seeds")
+        report.files += [out / "summary.json", out / "summary.md", out / f"{name}.png"]
