@@ -12,7 +12,7 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from prosthetic_grasp.cli_flags import add_flags, flag_name, given_values, parse_setting
 
@@ -29,7 +29,7 @@ class UsageError(Exception):
 class OneLineErrorParser(argparse.ArgumentParser):
     """argparse, but a usage mistake is one line ('prog: error: ...', exit code 2) without the usage dump."""
 
-    def error(self, message: str):  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
 
@@ -69,7 +69,7 @@ def _flag_message(exc: Exception) -> str:
     return message
 
 
-def _make_env(options: EnvOptions, **kwargs: object) -> ProstheticGraspEnv:
+def _make_env(options: EnvOptions, **kwargs: Any) -> ProstheticGraspEnv:
     """The environment, with a bad option reported as a usage error."""
     from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 

@@ -76,7 +76,7 @@ def add_flags(parser: argparse.ArgumentParser, cls: type, title: str, skip: Iter
         if name in skip:
             continue
         f = defaults[name]
-        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+        default = f.default_factory() if callable(f.default_factory) else f.default
         unit = f", {f.metadata['unit']}" if f.metadata.get("unit") else ""
         text = f"{f.metadata['help']}{unit} [default: {_shown(default)}]"
         metavar = "LOW,HIGH" if reader is parse_range else name.upper()

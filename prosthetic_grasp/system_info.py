@@ -95,7 +95,7 @@ def lock_differences(lock: Path = LOCK_FILE) -> list[tuple[str, str, str | None]
     """(package, locked version, installed version) for each locked package installed at another version."""
     if not lock.is_file():
         return []
-    out = []
+    out: list[tuple[str, str, str | None]] = []
     for line in lock.read_text().splitlines():
         match = re.match(r"^([A-Za-z0-9_.\-]+)==([^\s;#]+)", line)
         if match:

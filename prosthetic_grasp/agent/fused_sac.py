@@ -68,7 +68,8 @@ class FusedSAC(ActingAgent):
         self._policy = TanhGaussianPolicy(n_obs, n_act, s.hidden, s.layers)
         self._policy_stale = True
         # Stack positions from which hidden layers are normalized: the critics (V, Q), not the policy.
-        self.norm_main, self.norm_critic = (VALUE, 0) if s.critic_layer_norm else (None, None)
+        self.norm_main: int | None = VALUE if s.critic_layer_norm else None
+        self.norm_critic: int | None = 0 if s.critic_layer_norm else None
         self.low = frozenset(range(1, s.layers)) if s.bf16 else frozenset()  # hidden-to-hidden products
         self.updates = 0
 
@@ -193,6 +194,7 @@ class FusedSAC(ActingAgent):
             g_q = torch.zeros_like(q_new_all)
             g_q[:, :, 0] = nn.functional.one_hot(pick, self.n_q).T.to(g_q.dtype) * (-1.0 / n)
             _, g_in = stacked_mlp.backward(g_q, q_cache, self.norm_critic, weight_grads=False, input_grad=True)
+            assert g_in is not None  # input_grad=True
             dq_da = g_in[:, :, self.n_obs :].sum(0)
             d_u = (2.0 / n) * alpha * new_action + dq_da * (1.0 - new_action.pow(2))  # d log pi / du = 2 tanh(u)
             d_mean = d_u
@@ -226,6 +228,7 @@ class FusedSAC(ActingAgent):
             p.grad = g
         self.opt.step()
         if self.alpha_opt is not None:
+            assert alpha_grad is not None  # computed when the temperature is learned
             self.log_alpha.grad = alpha_grad.reshape(())
             self.alpha_opt.step()
         with torch.no_grad():

@@ -98,4 +98,5 @@ def sample_mixed(
     if n_expert > 0:
         parts.append(expert.gather(expert.sample_indices(n_expert, rng))[:5])
     fields = parts[0] if len(parts) == 1 else [np.concatenate(f) for f in zip(*parts)]
-    return Batch(*fields, expert=np.arange(batch_size) >= batch_size - n_expert)
+    obs, action, reward, next_obs, done = fields
+    return Batch(obs, action, reward, next_obs, done, expert=np.arange(batch_size) >= batch_size - n_expert)

@@ -130,7 +130,7 @@ class SAC(ActingAgent):
     def update(self, batch: Batch) -> dict[str, float]:
         """One gradient step on psi, theta and phi, then the Polyak update of the target V (Algorithm 1)."""
         losses = self.losses(batch)
-        total = sum(losses[k] for k in ("loss_v", "loss_q", "loss_pi"))
+        total = losses["loss_v"] + losses["loss_q"] + losses["loss_pi"]
         check_finite(total, losses, self.updates)
         opts = [self.v_opt, self.q_opt, self.pi_opt] + ([self.alpha_opt] if self.alpha_opt else [])
         for opt in opts:

@@ -71,7 +71,7 @@ def backward(
     input_grad: bool = False,
 ) -> tuple[list[torch.Tensor], torch.Tensor | None]:
     """Gradients [w0, b0, w1, b1, ...] (empty unless `weight_grads`) and, if asked, that of the input."""
-    g: torch.Tensor | None = grad_out
+    g = grad_out
     grads: list[torch.Tensor] = []
     for i in range(len(cache.weights) - 1, -1, -1):
         w = cache.weights[i]
@@ -84,6 +84,7 @@ def backward(
         g = torch.ops.aten.threshold_backward(g, cache.hidden[i - 1], 0)
         if norm_from is not None:
             y, rstd, gn = cache.normed[i - 1], cache.rstd[i - 1], g[norm_from:]
+            assert y is not None and rstd is not None  # the forward pass normalized this layer
             gn = rstd * (gn - gn.mean(-1, keepdim=True) - y * (gn * y).mean(-1, keepdim=True))
             g = torch.cat([g[:norm_from], gn]) if norm_from else gn
     raise ValueError("no layers")

@@ -27,6 +27,7 @@ from prosthetic_grasp.env.transport import (
     DELTA_FRACTION,
     MinimumJerkTransport,
     PathTransport,
+    Transport,
     rollout_positions,
     tremor_offsets,
     warp_piece,
@@ -104,6 +105,8 @@ class ProstheticGraspEnv(gym.Env):
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": round(1.0 / hc.CONTROL_TIMESTEP)}
+    action_space: spaces.Box
+    observation_space: spaces.Box
 
     def __init__(
         self,
@@ -160,7 +163,7 @@ class ProstheticGraspEnv(gym.Env):
         high = np.concatenate([np.full(ELEMENT_SIZES[e], ELEMENT_BOUNDS[e][1]) for e in self.obs_elements])
         self.observation_space = spaces.Box(low, high, dtype=np.float64)
 
-        self.transport: MinimumJerkTransport | HumanReachTransport | None = None
+        self.transport: Transport | None = None
         self._steps = 0
         self._episode_return = 0.0
         self._initial_distance_xy = 1.0
@@ -212,7 +215,7 @@ class ProstheticGraspEnv(gym.Env):
         d = self.data
         d.ctrl[self._act_slice] = command * self._closing_speed
         d.mocap_pos[self._mocap_id] = self.transport.step()
-        if self.reaches:
+        if isinstance(self.transport, PathTransport) and self.reaches:  # a recorded reach turns the hand
             d.mocap_quat[self._mocap_id] = self.transport.quat
         warnings_before = self._divergence_warnings()
         mujoco.mj_step(self.model, d, nstep=self._n_substeps)
@@ -279,22 +282,22 @@ class ProstheticGraspEnv(gym.Env):
         if self.reaches:
             self.current_reach = self.reaches[int(self.np_random.integers(len(self.reaches)))]
             offset = self.np_random.uniform(-self.options.plane_offset, self.options.plane_offset, size=2)
-            self.transport = self._replay(self.current_reach, grasp + np.array([*offset, 0.0]), yaw)
-            start, quat = self.transport.position, self.transport.quat
-            self.episode_steps = self.transport.n_steps
+            replay = self._replay(self.current_reach, grasp + np.array([*offset, 0.0]), yaw)
+            start, quat = replay.position, replay.quat
+            self.transport, self.episode_steps = replay, replay.n_steps
         else:
             lift_goal = grasp + np.array([0.0, 0.0, self.options.lift_distance])
             pieces = self._pieces(world["transport_duration"]) if world["transport_duration"] else self._piece_durations
-            self.transport = MinimumJerkTransport(
-                [start, grasp, lift_goal], pieces, hc.CONTROL_TIMESTEP, DELTA_FRACTION
-            )
-            self.episode_steps = self.transport.n_steps + 1
+            waypoints = np.array([start, grasp, lift_goal])
+            min_jerk = MinimumJerkTransport(waypoints, pieces, hc.CONTROL_TIMESTEP, DELTA_FRACTION)
+            self.transport, self.episode_steps = min_jerk, min_jerk.n_steps + 1
             if world["speed_profile"] or world["tremor_amplitude"]:
-                path = rollout_positions(self.transport)
+                path = rollout_positions(min_jerk)
                 if world["speed_profile"]:
                     path = warp_piece(path, round(pieces[0] / hc.CONTROL_TIMESTEP), world["speed_profile"])
                 self.transport = PathTransport(path, np.tile(quat, (len(path), 1)))
         if world["tremor_amplitude"]:
+            assert isinstance(self.transport, PathTransport)  # a path computed in advance, above
             tremor = world["tremor_amplitude"]
             offsets = tremor_offsets(len(self.transport.positions), hc.CONTROL_TIMESTEP, **tremor)
             self.transport.positions = self.transport.positions + offsets
@@ -406,19 +409,19 @@ class ProstheticGraspEnv(gym.Env):
             "time": self._steps * hc.CONTROL_TIMESTEP,
         }
         if self._sensed is not None:
-            obs = self._sense(obs, info)
+            obs = self._sense(obs, info, self._sensed)
         return obs, info
 
-    def _sense(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+    def _sense(self, obs: np.ndarray, info: dict[str, Any], sensed: deque) -> np.ndarray:
         """Observation noise and delay, applied alike to the observation and the sensed info values."""
         keys = ("closure", "distance", "normalized_distance")
         reading = np.concatenate([obs, [info[k] for k in keys]])
         if self.world["obs_noise"]:
             reading = reading + self._streams["obs_noise"].normal(0.0, self.world["obs_noise"], reading.shape)
-        if not self._sensed:  # at reset: as if the sensors had read this all along
-            self._sensed.extend([reading] * self._sensed.maxlen)
-        self._sensed.append(reading)
-        late = self._sensed[0]
+        if not sensed:  # at reset: as if the sensors had read this all along
+            sensed.extend([reading] * (sensed.maxlen or 1))
+        sensed.append(reading)
+        late = sensed[0]
         info.update(zip(keys, late[-3:].tolist()))
         return late[:-3].copy()
 

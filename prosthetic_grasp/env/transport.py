@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from functools import lru_cache
+from typing import Protocol
 
 import numpy as np
 from scipy.linalg import expm
@@ -45,6 +46,18 @@ def _segment_step_matrices(duration: float, dt: float, delta: float) -> np.ndarr
         mats[k] = expm(m * dt)
     mats.setflags(write=False)
     return mats
+
+
+class Transport(Protocol):
+    """What the environment asks of a hand transport: where the palm is, one control step at a time."""
+
+    @property
+    def n_steps(self) -> int: ...
+
+    @property
+    def position(self) -> np.ndarray: ...
+
+    def step(self) -> np.ndarray: ...
 
 
 class MinimumJerkTransport:

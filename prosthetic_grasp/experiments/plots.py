@@ -41,7 +41,7 @@ def learning_curve_png(rows: Sequence[dict[str, Any]], path: Path, title: str = 
     ax2.set_ylim(-2.5, 115)
     ax2.set_ylabel("test success (%)")
     lines = ax.get_legend_handles_labels()[0] + ax2.get_legend_handles_labels()[0]
-    ax.legend(lines, [ln.get_label() for ln in lines], loc="lower right", fontsize=8)
+    ax.legend(lines, [str(ln.get_label()) for ln in lines], loc="lower right", fontsize=8)
     ax.set_title(title, fontsize=9)
     save_figure(fig, path)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -63,6 +63,11 @@ class RolloutSummary:
         }
 
 
+def _frame(env: gym.Env) -> np.ndarray:
+    """The environment's frame now (render_mode="rgb_array")."""
+    return cast(np.ndarray, env.render())
+
+
 def run_episode(env: gym.Env, policy: Policy, seed: int, render: bool = False, record: bool = False) -> EpisodeRecord:
     """One episode from `reset(seed=seed)` until it terminates or is truncated.
 
@@ -73,7 +78,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, render: bool = False, r
     obs, info = env.reset(seed=seed)
     episode = EpisodeRecord(seed=seed, episode_return=0.0, success=False, length=0)
     if render:
-        episode.frames.append(env.render())
+        episode.frames.append(_frame(env))
     if record:
         episode.observations.append(obs)
     done = False
@@ -85,7 +90,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, render: bool = False, r
         episode.episode_return += float(reward)
         episode.length += 1
         if render:
-            episode.frames.append(env.render())
+            episode.frames.append(_frame(env))
         if record:
             episode.observations.append(obs)
             episode.actions.append(action)
@@ -113,7 +118,7 @@ def run_episodes(
     return RolloutSummary(records)
 
 
-def write_video(frames: list[np.ndarray], path: str | Path, fps: int = 50) -> Path:
+def write_video(frames: Sequence[np.ndarray], path: str | Path, fps: int = 50) -> Path:
     """Write frames as MP4 (H.264 via imageio-ffmpeg) or GIF, chosen by the file's extension, atomically."""
     import imageio.v2 as imageio
 
@@ -124,11 +129,11 @@ def write_video(frames: list[np.ndarray], path: str | Path, fps: int = 50) -> Pa
         raise ValueError("no frames to write")
     with atomic_path(path) as tmp:
         if path.suffix.lower() == ".gif":
-            imageio.mimsave(tmp, frames[::2], format="GIF", duration=2.0 / fps, loop=0)
+            imageio.mimsave(tmp, list(frames[::2]), format="GIF", duration=2.0 / fps, loop=0)
         else:
             with imageio.get_writer(tmp, format="FFMPEG", fps=fps, codec="libx264", macro_block_size=8) as w:
                 for frame in frames:
-                    w.append_data(frame)
+                    w.append_data(frame)  # type: ignore[attr-defined]  # the FFMPEG writer has it
     return path
 
 
@@ -205,7 +210,7 @@ def record_rollouts(
 
 def reach_summary(env: gym.Env) -> dict[str, Any]:
     """For recorded reaches: which reaches (names, or their count above 16) and subjects the episodes drew from."""
-    reaches = env.unwrapped.reaches
+    reaches = getattr(env.unwrapped, "reaches", ())
     if not reaches:
         return {}
     return {"reaches": [r.name for r in reaches] if len(reaches) <= 16 else len(reaches),

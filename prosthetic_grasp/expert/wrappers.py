@@ -15,7 +15,7 @@ class ExpertActionInfo(gym.Wrapper):
 
     def __init__(self, env: gym.Env, expert: ScriptedExpert | None = None) -> None:
         super().__init__(env)
-        self.expert = expert or ScriptedExpert(n_actions=env.action_space.shape[0])
+        self.expert = expert or ScriptedExpert(n_actions=int(np.prod(env.action_space.shape or (1,))))
 
     def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
@@ -25,4 +25,4 @@ class ExpertActionInfo(gym.Wrapper):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
         info["expert_action"] = self.expert.act(info)
-        return obs, reward, terminated, truncated, info
+        return obs, float(reward), terminated, truncated, info

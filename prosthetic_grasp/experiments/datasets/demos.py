@@ -64,7 +64,7 @@ def record_demos(out: str | Path, episodes: int, seed: int, env_options: EnvOpti
     from minari.data_collector.episode_buffer import EpisodeBuffer
 
     env = gym.make(ENV_ID, **kwargs)
-    expert = ScriptedExpert(n_actions=env.action_space.shape[0])
+    expert = ScriptedExpert(n_actions=int(np.prod(env.action_space.shape or (1,))))
     buffers, successes = [], []
     for i in tqdm(range(episodes), desc="expert demos", unit="ep", disable=not progress):
         e = run_episode(env, expert, seed + i, record=True)

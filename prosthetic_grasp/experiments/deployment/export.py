@@ -37,7 +37,9 @@ class DeployablePolicy(nn.Module):
         self.register_buffer("obs_inv_std", torch.as_tensor(policy.obs_inv_std, dtype=torch.float64))
 
     def forward(self, measurement: torch.Tensor) -> torch.Tensor:
-        z = torch.clamp((measurement - self.obs_mean) * self.obs_inv_std, -self.obs_clip, self.obs_clip)
+        # (buffers are Tensors; the stubs type a module's attributes as Tensor | Module, and TorchScript
+        # cannot read a class-level annotation under postponed evaluation)
+        z = torch.clamp((measurement - self.obs_mean) * self.obs_inv_std, -self.obs_clip, self.obs_clip)  # type: ignore[operator]
         mean = self.trunk(z.float())[..., : self.n_act]
         return torch.clamp(torch.tanh(mean), -1.0, 1.0)
 
@@ -74,8 +76,8 @@ def export_policy(policy: TrainedPolicy, fmt: str, out: str | Path, source: str 
         buffer = io.BytesIO()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the TorchScript-based exporter's deprecation notice
-            torch.onnx.export(
-                module, (example,), buffer, input_names=[INPUT_NAME], output_names=[OUTPUT_NAME],
+            torch.onnx.export(  # a BytesIO (the stubs say a path) keeps the file write atomic
+                module, (example,), buffer, input_names=[INPUT_NAME], output_names=[OUTPUT_NAME],  # type: ignore[arg-type]
                 dynamic_axes={INPUT_NAME: {0: "batch"}, OUTPUT_NAME: {0: "batch"}}, dynamo=False,
             )  # fmt: skip
         model = onnx.load_from_string(buffer.getvalue())

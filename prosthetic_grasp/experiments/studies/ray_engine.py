@@ -95,7 +95,7 @@ def run_ray(
             ),
         )
         grid = tuner.fit()
-        for result in grid:
+        for result in grid:  # type: ignore[attr-defined]  # ResultGrid iterates by __getitem__ and __len__
             name = result.config["trial"]
             if result.error is not None:
                 error = str(result.error).strip().splitlines()

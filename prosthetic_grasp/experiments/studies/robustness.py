@@ -118,7 +118,11 @@ def robustness_grid(
 
 
 def run_robustness(
-    run_dir: Path, policy: Policy, options: EnvOptions, episodes: int = 30, seed: int = 50_000_000,
+    run_dir: Path,
+    policy: Policy,
+    options: EnvOptions,
+    episodes: int = 30,
+    seed: int = 50_000_000,
     families: str | None = None,
 ) -> list[dict[str, Any]]:
     """`evaluate --robustness`: the grid for a run's `policy` and the expert, written to RUN_DIR/robustness.json
@@ -128,7 +132,10 @@ def run_robustness(
     names = [f.strip() for f in (families or "").split(",") if f.strip()]
     chosen = check_families(names, options.transport) if names else families_for(options.transport)
     ProstheticGraspEnv(options).close()  # a bad option fails here, before any episode
-    policies = {"trained": lambda n: policy, "expert": lambda n: ScriptedExpert(n_actions=n)}
+    policies: dict[str, Callable[[int], Policy]] = {
+        "trained": lambda n: policy,
+        "expert": lambda n: ScriptedExpert(n_actions=n),
+    }
     rows = robustness_grid(options, policies, episodes, seed, chosen)
     atomic_write_text(run_dir / "robustness.json", json.dumps(rows, indent=1))
     robustness_png(rows, run_dir / "robustness.png", title=f"{run_dir.name}: success under perturbations")

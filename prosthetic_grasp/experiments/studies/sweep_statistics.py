@@ -86,7 +86,8 @@ def figure_png(rows: list[dict[str, Any]], settings: list[str], path: Path, titl
         for seed, seed_rows in seeds.items():
             seed_rows = sorted(seed_rows, key=lambda r: r["epoch"])
             epochs = [r["epoch"] for r in seed_rows]
-            curves[seed] = dict(zip(epochs, moving_average(epochs, [r["test_return"] for r in seed_rows])))
+            returns = np.array([r["test_return"] for r in seed_rows])
+            curves[seed] = dict(zip(epochs, moving_average(np.array(epochs), returns)))
         epochs = sorted(set.intersection(*(set(c) for c in curves.values())))
         if not epochs:
             continue

@@ -15,9 +15,10 @@ import random
 import sys
 import time
 from collections import deque
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 import torch
@@ -133,7 +134,7 @@ class Trainer:
         self.last_losses: dict[str, float] = {}
         self.best_test_success = -1.0
         self.best_test_return = -math.inf  # ties in success go to the higher return
-        self._lock_file = None
+        self._lock_file: IO[str] | None = None
         self._q_warned = False
         self.wall_time = 0.0
 
@@ -218,7 +219,7 @@ class Trainer:
         """Mean return and success rate of the mean action over `test_episodes` fresh episodes."""
         c = self.config
 
-        def mean_action(obs: np.ndarray, info: dict) -> np.ndarray:
+        def mean_action(obs: np.ndarray, info: Mapping[str, Any]) -> np.ndarray:
             return self.agent.act(self.normalizer(obs), deterministic=True)
 
         seed = c.seed + TEST_SEED_OFFSET + 1000 * self.tests
@@ -235,7 +236,9 @@ class Trainer:
     def done(self) -> bool:
         """Whether the budget is spent."""
         c = self.config
-        return self._progress() >= (c.frames if c.frames is not None else c.episodes)
+        budget = c.frames if c.frames is not None else c.episodes
+        assert budget is not None  # validate() refuses a config with no budget
+        return self._progress() >= budget
 
     def run(self, progress: bool = True) -> dict[str, Any]:
         """Train until the budget is spent; returns the last metrics row."""
