@@ -147,7 +147,9 @@ def _train_parser(sub: argparse._SubParsersAction) -> None:
         "train",
         help="train SAC + imitation learning (Algorithm 1) into a run directory",
         description="Train SAC with the expert buffer mixed in at ratio beta. Every config field can be set; "
-        f"defaults come from the preset ({presets}).",
+        f"defaults come from the preset ({presets}). A finished run keeps policy.pt, best_policy.pt, config.json, "
+        "metrics.csv, learning_curve.png, tensorboard/ and its last checkpoint, with the replay buffers once as "
+        "segments: enough to extend it (--resume RUN --episodes N); 'prosthetic-grasp clean' can remove that too.",
     )
     p.add_argument("--out", default=None, help="run directory (default runs/<preset>-<obs_set>-beta<beta>-seed<seed>)")
     p.add_argument("--resume", default=None, metavar="RUN_DIR", help="continue a run from its newest valid checkpoint")
@@ -431,6 +433,35 @@ def _cmd_demos(args: argparse.Namespace) -> int:
     return 0
 
 
+def _clean_parser(sub: argparse._SubParsersAction) -> None:
+    from prosthetic_grasp.experiments.studies.cleaning import KEEP
+
+    p = sub.add_parser(
+        "clean",
+        help="shrink finished runs (or a sweep's finished trials) on disk; prints what it freed",
+        description="Kept always: policy.pt, best_policy.pt, config.json, metrics.csv, the figures, tensorboard/. "
+        "--keep resumable (default) also keeps the newest checkpoint and the replay segments it needs "
+        "(train --resume can still extend the run); --keep policies removes checkpoints/. Unfinished runs "
+        "and runs another process is training are never touched.",
+    )
+    p.add_argument("path", metavar="RUN_OR_SWEEP_DIR", help="a run directory ('train') or a sweep ('experiment')")
+    p.add_argument("--keep", choices=KEEP, default="resumable", help="what to keep besides policies and metrics")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.set_defaults(func=_cmd_clean)
+
+
+def _cmd_clean(args: argparse.Namespace) -> int:
+    from prosthetic_grasp.experiments.studies.cleaning import clean, describe
+    from prosthetic_grasp.experiments.training.trainer import RunDirError, RunInUseError
+
+    try:
+        report = clean(Path(args.path), args.keep)
+    except (RunDirError, RunInUseError) as exc:
+        raise UsageError(str(exc)) from None
+    print(json.dumps(report.as_dict()) if args.json else describe(report))
+    return 0
+
+
 def _doctor_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("doctor", help="what a bug report needs: versions, rendering backend, CPU (bf16, cores)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
@@ -457,7 +488,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"prosthetic-grasp {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=OneLineErrorParser)
     for add in (_rollout_parser, _train_parser, _evaluate_parser, _experiment_parser, _figure_parser,
-                _export_parser, _demos_parser, _doctor_parser):  # fmt: skip
+                _export_parser, _demos_parser, _clean_parser, _doctor_parser):  # fmt: skip
         add(sub)
     return parser
 

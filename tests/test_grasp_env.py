@@ -18,6 +18,8 @@ from prosthetic_grasp.env.observations import OBS_SETS, obs_set_size
 from prosthetic_grasp.expert import ScriptedExpert
 
 EXPECTED_SIZES = {"O0": 52, "O1": 49, "O2": 26, "O3": 4, "O4": 5, "O5": 2}
+RANDOMIZED = ('{"object_shapes": ["box"], "object_mass": [0.2, 0.8], "actuator_strength": [0.6, 0.9], '
+              '"obs_noise": [0.01, 0.01], "obs_delay": [2, 2], "tremor_amplitude": [0.002, 0.004]}')  # fmt: skip
 
 
 @pytest.mark.parametrize("obs_set", list(OBS_SETS))
@@ -163,20 +165,28 @@ def test_rendering_gives_a_non_blank_image():
     env.close()
 
 
-def test_env_pickles_and_a_copy_steps_identically(env):
+@pytest.mark.parametrize("randomization", ["", RANDOMIZED])
+def test_env_pickles_by_its_state_and_a_copy_steps_identically(randomization):
+    env = ProstheticGraspEnv(randomization=randomization)
     expert = ScriptedExpert()
     obs, info = env.reset(seed=5)
     for _ in range(140):
         obs, _, _, _, info = env.step(expert(obs, info))
-    clone = pickle.loads(pickle.dumps(env))
+    data = pickle.dumps(env)
+    assert len(data) < 300_000  # the state, not the compiled model and its arena (several MB)
+    clone = pickle.loads(data)
     deep = copy.deepcopy(env)
-    for _ in range(60):
+    assert clone.model is not env.model and clone.data is not env.data
+    for _ in range(80):  # through the contact, the grasp and the lift
         action = expert(obs, info)
         obs, r, term, trunc, info = env.step(action)
         for other in (clone, deep):
             o2, r2, t2, tr2, i2 = other.step(action)
             np.testing.assert_array_equal(obs, o2)
             assert (r, term, trunc) == (r2, t2, tr2)
+            assert i2["closure"] == info["closure"]
+    np.testing.assert_array_equal(env.data.qpos, clone.data.qpos)
+    np.testing.assert_array_equal(env.model.body_mass, clone.model.body_mass)  # the episode's draws re-applied
 
 
 def test_model_parts_are_all_named_and_sized_as_the_constants_say():

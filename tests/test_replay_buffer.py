@@ -45,12 +45,33 @@ def test_terminated_flag_is_stored_apart_from_truncation():
     np.testing.assert_array_equal(buf.terminated[:2], [1.0, 0.0])
 
 
-def test_state_dict_round_trip():
-    buf = _filled(8, 5, marker=0.5)
+def test_segments_restore_the_ring_exactly_after_it_wrapped():
+    buf, segments, saved = ReplayBuffer(8, 3, 1), [], 0
+    for i in range(13):  # checkpoints after 5, 10 and 13 transitions; the ring wraps after 8
+        buf.add(np.full(3, i), np.full(1, -i), float(i), np.full(3, i + 1), terminated=i % 4 == 0)
+        if i + 1 in (5, 10, 13):
+            start = max(saved, buf.added - buf.size)  # what the trainer writes: new and still held
+            segments.append((start, buf.transitions(start, buf.added)))
+            saved = buf.added
+    assert [(s, len(a["reward"])) for s, a in segments] == [(0, 5), (5, 5), (10, 3)]
     other = ReplayBuffer(8, 3, 1)
-    other.load_state_dict(buf.state_dict())
-    assert (other.size, other.position) == (5, 5)
-    np.testing.assert_array_equal(other.obs, buf.obs)
+    other.restore(buf.added, segments)
+    assert (other.size, other.position, other.added) == (buf.size, buf.position, buf.added) == (8, 5, 13)
+    for name in ("obs", "action", "reward", "next_obs", "terminated"):
+        np.testing.assert_array_equal(getattr(other, name), getattr(buf, name))
+    with pytest.raises(ValueError, match="segments hold 3 of the 8"):
+        ReplayBuffer(8, 3, 1).restore(buf.added, segments[2:])
+    with pytest.raises(ValueError, match="not all held"):
+        buf.transitions(0, 5)  # overwritten in the ring
+
+
+def test_a_buffer_saved_whole_by_an_older_checkpoint_still_loads():
+    buf = _filled(8, 5, marker=0.5)
+    saved = {"capacity": 8, "size": 5, "position": 5, **{k: getattr(buf, k)[:5].copy() for k in
+             ("obs", "next_obs", "action", "reward", "terminated")}}  # fmt: skip
+    other = ReplayBuffer(8, 3, 1)
+    other.load_state_dict(saved)
+    assert (other.size, other.position, other.added) == (5, 5, 5)
     idx = np.array([0, 4, 2])
     for a, b in zip(other.gather(idx), buf.gather(idx)):
         np.testing.assert_array_equal(a, b)

@@ -73,14 +73,29 @@ def test_resume_from_the_middle_finishes_bit_for_bit_like_the_uninterrupted_run(
     assert strip == [{k: v for k, v in r.items() if k != "wall_time_s"} for r in second.metrics]
 
 
-def test_checkpoint_holds_everything_and_a_corrupt_one_falls_back(tmp_path, capsys):
-    t = Trainer(make_config(seed=0, **TINY), tmp_path / "run")
-    t.run(progress=False)
+def _interrupted_run(run_dir, monkeypatch, at: int = 450, **changes):
+    """A TINY run stopped by Ctrl-C at `at` frames (checkpoints every 200 frames before it)."""
+    t = Trainer(make_config(seed=0, **{**TINY, **changes}), run_dir)
+    collect = t._collect
+
+    def interrupted(*args, **kwargs):
+        if t.frames == at:
+            raise KeyboardInterrupt
+        collect(*args, **kwargs)
+
+    monkeypatch.setattr(t, "_collect", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        t.run(progress=False)
+    return t
+
+
+def test_checkpoint_holds_everything_and_a_corrupt_one_falls_back(tmp_path, monkeypatch, capsys):
+    _interrupted_run(tmp_path / "run", monkeypatch)
     ckpts = list_checkpoints(tmp_path / "run")
-    assert len(ckpts) == 3  # keep_checkpoints
+    assert [c.name for c in ckpts] == ["ckpt_0000000400.pt", "ckpt_0000000200.pt"]
     state = load_checkpoint(ckpts[0])
-    for key in ("agent", "rollout_buffer", "expert_buffer", "normalizer", "rng", "python_rng", "numpy_rng",
-                "torch_rng", "streams", "counters", "versions"):  # fmt: skip
+    for key in ("agent", "rollout_buffer", "expert_buffer", "segments", "normalizer", "rng", "python_rng",
+                "numpy_rng", "torch_rng", "streams", "counters", "versions"):  # fmt: skip
         assert key in state
     assert {"params", "target", "opt", "generator", "layout"} <= set(state["agent"])  # the fused update
     meta = json.loads(ckpts[0].with_suffix(".json").read_text())
@@ -90,9 +105,54 @@ def test_checkpoint_holds_everything_and_a_corrupt_one_falls_back(tmp_path, caps
     ckpts[0].write_bytes(data[: len(data) // 2])
     again = Trainer(make_config(seed=0, **TINY), tmp_path / "run")
     assert again.resume()
-    assert again.frames == load_checkpoint(ckpts[1])["counters"]["frames"]
+    assert again.frames == load_checkpoint(ckpts[1])["counters"]["frames"] == 200
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and ckpts[0].name in err[0] and "corrupt" in err[0]
+
+
+def test_a_checkpoint_writes_only_the_transitions_since_the_last_one(tmp_path, monkeypatch):
+    run = tmp_path / "run"
+    t = _interrupted_run(run, monkeypatch, at=650, frames=1000)
+    segments = sorted((run / "checkpoints" / "segments").glob("rollout_buffer_*.npz"))
+    assert [s.name for s in segments] == [f"rollout_buffer_{a:010d}_{b:010d}.npz" for a, b in
+                                          ((0, 200), (200, 400), (400, 600))]  # fmt: skip
+    per_transition = 4 * (2 * t.rollout_buffer.obs.shape[1] + t.rollout_buffer.action.shape[1] + 2)  # float32
+    for s in segments:  # 200 transitions each, plus the archive's headers
+        assert 200 * per_transition <= s.stat().st_size <= 200 * per_transition + 2_000
+    sizes = [c.stat().st_size for c in reversed(list_checkpoints(run))]  # 200, 400, 600 frames
+    assert max(sizes) - min(sizes) < 20_000  # the checkpoint itself does not grow with the buffers
+    assert max(sizes) < 2_000_000  # networks, optimizers, environment states: no transitions, no compiled model
+    # A missing segment of the newest checkpoint: one line, and the previous checkpoint, which does not need it.
+    segments[-1].unlink()
+    again = Trainer(make_config(seed=0, **{**TINY, "frames": 1000}), run)
+    assert again.resume() and again.frames == 400
+
+
+def test_a_damaged_segment_that_every_checkpoint_needs_restarts_the_run_with_a_warning(tmp_path, monkeypatch,
+                                                                                        capsys):  # fmt: skip
+    run = tmp_path / "run"
+    _interrupted_run(run, monkeypatch)
+    first = run / "checkpoints" / "segments" / "expert_buffer_0000000000_0000000200.npz"
+    data = bytearray(first.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    first.write_bytes(bytes(data))
+    again = Trainer(make_config(seed=0, **TINY), run)
+    assert not again.resume()  # nothing silently wrong: no checkpoint is used
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all("expert_buffer_0000000000_0000000200.npz" in line for line in err)
+
+
+def test_a_finished_run_keeps_one_checkpoint_and_extends_its_budget_bit_for_bit(tmp_path):
+    longer = Trainer(make_config(seed=1, **{**TINY, "frames": 1000}), tmp_path / "longer")
+    longer.run(progress=False)
+    run = tmp_path / "run"
+    assert main(["train", "--no-progress", "--seed", "1", *TINY_FLAGS, "--out", str(run)]) == 0
+    assert [c.name for c in list_checkpoints(run)] == ["ckpt_0000000600.pt"]
+    assert len(list((run / "checkpoints" / "segments").glob("*.npz"))) == 6  # 3 checkpoints x 2 buffers, once
+    assert main(["train", "--no-progress", "--resume", str(run), "--frames", "1000"]) == 0
+    assert torch.equal(_params(longer), _policy_file_params(run / "policy.pt"))
+    rows = [line.split(",")[:13] for line in (run / "metrics.csv").read_text().splitlines()]
+    assert rows == [line.split(",")[:13] for line in (tmp_path / "longer" / "metrics.csv").read_text().splitlines()]
 
 
 def test_training_process_killed_at_a_random_moment_resumes_and_matches(tmp_path):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping
 from typing import NamedTuple
 
 import numpy as np
@@ -19,6 +20,10 @@ class Batch(NamedTuple):
     expert: np.ndarray | None = None  # True where the sample came from the expert buffer D'
 
 
+FIELDS: tuple[str, ...] = ("obs", "action", "reward", "next_obs", "terminated")
+"""The arrays of a transition, as `ReplayBuffer` attributes and in checkpoint segments."""
+
+
 class ReplayBuffer:
     """A ring buffer of (s, a, r, s', terminated) with every array preallocated at `capacity`."""
 
@@ -33,6 +38,7 @@ class ReplayBuffer:
         self.terminated = np.zeros(capacity, dtype=np.float32)
         self.size = 0
         self.position = 0
+        self.added = 0  # transitions ever added: number k sits in slot k % capacity while it is held
 
     def __len__(self) -> int:
         return self.size
@@ -47,6 +53,7 @@ class ReplayBuffer:
         self.terminated[i] = terminated
         self.position = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
+        self.added += 1
 
     def sample_indices(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """`n` indices drawn uniformly with replacement."""
@@ -58,28 +65,40 @@ class ReplayBuffer:
         """The transitions at `idx`."""
         return Batch(self.obs[idx], self.action[idx], self.reward[idx], self.next_obs[idx], self.terminated[idx])
 
-    def state_dict(self) -> dict:
-        """The filled part of the buffer, for checkpoints."""
-        n = self.size
-        return {
-            "capacity": self.capacity,
-            "size": n,
-            "position": self.position,
-            "obs": self.obs[:n].copy(),
-            "next_obs": self.next_obs[:n].copy(),
-            "action": self.action[:n].copy(),
-            "reward": self.reward[:n].copy(),
-            "terminated": self.terminated[:n].copy(),
-        }
+    def transitions(self, start: int, end: int) -> dict[str, np.ndarray]:
+        """Copies of transitions number `start` .. `end` - 1 in the order they were added (all still held)."""
+        if not self.added - self.size <= start <= end <= self.added:
+            raise ValueError(f"transitions {start}..{end} are not all held (held: {self.added - self.size}.."
+                             f"{self.added})")  # fmt: skip
+        slots = np.arange(start, end) % self.capacity
+        return {name: getattr(self, name)[slots] for name in FIELDS}
+
+    def restore(self, added: int, segments: Iterable[tuple[int, Mapping[str, np.ndarray]]]) -> None:
+        """The buffer as it was after `added` transitions, from (start, arrays) segments (`transitions`) that
+        cover every transition it then held; ValueError when they do not."""
+        self.added, self.size, self.position = added, min(added, self.capacity), added % self.capacity
+        first, filled = added - self.size, 0
+        for start, arrays in segments:
+            end = start + len(arrays["reward"])
+            low, high = max(start, first), min(end, added)
+            if low >= high:
+                continue
+            slots = np.arange(low, high) % self.capacity
+            for name in FIELDS:
+                getattr(self, name)[slots] = arrays[name][low - start : high - start]
+            filled += high - low
+        if filled != self.size:
+            raise ValueError(f"segments hold {filled} of the {self.size} transitions the buffer held")
 
     def load_state_dict(self, state: dict) -> None:
-        """Restore what `state_dict` returned (into a buffer of the same shape)."""
+        """Restore a buffer saved whole (checkpoints of prosthetic-grasp 0.3 and before)."""
         if state["capacity"] != self.capacity:
             raise ValueError(f"buffer capacity {state['capacity']} in the checkpoint, {self.capacity} here")
         n = state["size"]
-        for key in ("obs", "next_obs", "action", "reward", "terminated"):
+        for key in FIELDS:
             getattr(self, key)[:n] = state[key]
         self.size, self.position = n, state["position"]
+        self.added = n if n < self.capacity else self.capacity + self.position
 
 
 def expert_count(beta: float, batch_size: int) -> int:

@@ -17,6 +17,7 @@ from prosthetic_grasp.env.observations import ELEMENT_BOUNDS, ELEMENT_SIZES, OBS
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.env.randomization import (
     ObjectDefaults,
+    PlacedObject,
     apply_actuator_strength,
     apply_object,
     option_streams,
@@ -35,6 +36,10 @@ from prosthetic_grasp.env.transport import (
 
 MIN_GRASP_HEIGHT: float = 0.05  # (m) palm centre at the grasp point, at least (palm half height 0.045 m).
 RENDER_MODES: tuple[str, ...] = ("rgb_array",)
+
+
+PHYSICS_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+"""MuJoCo's state that continues a simulation exactly (time, qpos, qvel, act, warm start, controls, mocap)."""
 
 
 class PhysicsDivergenceError(RuntimeError):
@@ -244,9 +249,8 @@ class ProstheticGraspEnv(gym.Env):
         if seed is not None:
             self._streams = option_streams(seed)
         world = self.world = self.randomization.sample(self._streams)
-        placed = apply_object(m, self._object_geom, self._object_body, self._object_defaults, world)
+        placed = self._apply_world(world)
         self._rest_height = placed.rest_height
-        apply_actuator_strength(m, self._act_slice, self._act_gain, self._act_force, world["actuator_strength"])
         mujoco.mj_resetData(m, d)
         start, grasp, yaw = self._sample_reach(
             placed.radius - hc.OBJECT_RADIUS, world["lateral_offset"] or 0.0, placed.height
@@ -273,6 +277,13 @@ class ProstheticGraspEnv(gym.Env):
         if self.current_reach is not None:
             info["reach"] = self.current_reach.name
         return obs, info
+
+    def _apply_world(self, world: dict[str, Any]) -> PlacedObject:
+        """Write an episode's draws (object, actuator strength) into the model."""
+        m = self.model
+        placed = apply_object(m, self._object_geom, self._object_body, self._object_defaults, world)
+        apply_actuator_strength(m, self._act_slice, self._act_gain, self._act_force, world["actuator_strength"])
+        return placed
 
     def _make_transport(
         self, world: dict[str, Any], start: np.ndarray, grasp: np.ndarray, yaw: float
@@ -455,15 +466,28 @@ class ProstheticGraspEnv(gym.Env):
             self._renderer = None
 
     def __getstate__(self) -> dict[str, Any]:
+        """What continues the episode exactly: the physics state, the transport, the generators, the sensed
+        history and the episode's draws; not the compiled model and its data, which are rebuilt."""
         state = self.__dict__.copy()
         state["_renderer"] = None  # an OpenGL context cannot be pickled; a copy makes its own.
         del state["_divergence_stats"]  # views into self.data, re-made after unpickling
         state["reaches"] = ()  # the recordings are re-read (a cached load), not copied into every checkpoint
+        del state["model"], state["data"]
+        physics = np.empty(mujoco.mj_stateSize(self.model, PHYSICS_STATE))
+        mujoco.mj_getState(self.model, self.data, physics, PHYSICS_STATE)
+        state["_physics"] = physics
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        physics = state.pop("_physics", None)
         self.__dict__.update(state)
         self.reaches = self.options.human_reaches()
+        if physics is not None:  # (a pickle of prosthetic-grasp 0.3 and before holds the model and data)
+            self.model = mujoco.MjModel.from_xml_path(str(hc.SCENE_XML))
+            self.data = mujoco.MjData(self.model)
+            self._apply_world(self.world)
+            mujoco.mj_setState(self.model, self.data, physics, PHYSICS_STATE)
+            mujoco.mj_forward(self.model, self.data)
         self._watch_divergence()
 
     def _watch_divergence(self) -> None:

@@ -51,7 +51,7 @@ class TrainedPolicy:
         """From a policy.pt written by training, or from a checkpoint."""
         path = Path(path)
         if path.parent.name == "checkpoints":
-            state = load_checkpoint(path)
+            state = load_checkpoint(path, segments=False)
             norm = ObservationNormalizer(1)
             norm.load_state_dict(state["normalizer"])
             return cls(policy_payload(state["agent"]["policy"], norm, state["config"]))

@@ -31,11 +31,20 @@ from prosthetic_grasp.agent.sac import SAC, SACSettings
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.experiments.atomic_files import atomic_write_bytes, atomic_write_text
 from prosthetic_grasp.experiments.rollout import run_episode
-from prosthetic_grasp.experiments.training.checkpoint import load_latest_valid, package_versions, save_checkpoint
+from prosthetic_grasp.experiments.training.checkpoint import (
+    SEGMENT_DIR,
+    load_latest_valid,
+    package_versions,
+    prune_checkpoints,
+    save_checkpoint,
+    write_segment,
+)
 from prosthetic_grasp.experiments.training.config import ConfigError, TrainConfig
 from prosthetic_grasp.experiments.training.trained_policy import policy_payload
 from prosthetic_grasp.expert.scripted_expert import ScriptedExpert
 
+BUFFERS: tuple[str, ...] = ("rollout_buffer", "expert_buffer")
+"""The trainer's replay buffers, D and D' (checkpointed as segments under these names)."""
 EXPERT_SEED_OFFSET = 1_000_003  # the expert's environment draws its own reaches
 STARTS_SEED_OFFSET = 3_000_017  # the draws of expert-state starts
 TEST_SEED_OFFSET = 2_000_003  # test episodes use fresh reaches no training episode sees
@@ -135,6 +144,7 @@ class Trainer:
         self.best_test_success = -1.0
         self.best_test_return = -math.inf  # ties in success go to the higher return
         self._lock_file: IO[str] | None = None
+        self._segments: dict[str, list[dict[str, Any]]] = {name: [] for name in BUFFERS}  # saved so far
         self._q_warned = False
         self.wall_time = 0.0
 
@@ -280,6 +290,7 @@ class Trainer:
                 self._record_test(self.frames / c.epoch_frames)
             self.save()
             self.save_policy(self.run_dir / "policy.pt")
+            prune_checkpoints(self.run_dir, 1)  # a finished run keeps one checkpoint: enough to extend its budget
         finally:
             bar.close()
             self._writer.close()
@@ -342,8 +353,8 @@ class Trainer:
             "config": self.config.as_dict(),
             "versions": package_versions(),
             "agent": self.agent.state_dict(),
-            "rollout_buffer": self.rollout_buffer.state_dict(),
-            "expert_buffer": self.expert_buffer.state_dict(),
+            **{name: {"capacity": b.capacity, "added": b.added} for name, b in self._buffers().items()},
+            "segments": {name: list(segments) for name, segments in self._segments.items()},
             "normalizer": self.normalizer.state_dict(),
             "rng": self.rng.bit_generator.state,
             "starts_rng": self.starts_rng.bit_generator.state,
@@ -361,8 +372,15 @@ class Trainer:
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore what `state_dict` returned."""
         self.agent.load_state_dict(state["agent"])
-        self.rollout_buffer.load_state_dict(state["rollout_buffer"])
-        self.expert_buffer.load_state_dict(state["expert_buffer"])
+        for name in BUFFERS:
+            buffer, saved = getattr(self, name), state[name]
+            if "segments" not in state:  # a checkpoint of 0.3 and before holds the buffers whole
+                buffer.load_state_dict(saved)
+                continue
+            if saved["capacity"] != buffer.capacity:
+                raise ValueError(f"buffer capacity {saved['capacity']} in the checkpoint, {buffer.capacity} here")
+            buffer.restore(saved["added"], state["segment_data"][name])
+            self._segments[name] = list(state["segments"][name])
         self.normalizer.load_state_dict(state["normalizer"])
         self.rng.bit_generator.state = state["rng"]
         if "starts_rng" in state:
@@ -380,8 +398,18 @@ class Trainer:
         self.last_losses = state["last_losses"]
         self.metrics = state["metrics"]
 
+    def _buffers(self) -> dict[str, ReplayBuffer]:
+        return {name: getattr(self, name) for name in BUFFERS}
+
     def save(self) -> Path:
-        """Write a checkpoint of the whole run."""
+        """Write a checkpoint of the whole run: the buffers' new transitions as segments, then the rest."""
+        for name in BUFFERS:
+            buffer, segments = getattr(self, name), self._segments[name]
+            held = buffer.added - buffer.size  # transitions before this one were overwritten in the ring
+            segments[:] = [s for s in segments if s["end"] > held]
+            start = max(segments[-1]["end"] if segments else 0, held)
+            if buffer.added > start:
+                segments.append(write_segment(self.run_dir, name, start, buffer.transitions(start, buffer.added)))
         return save_checkpoint(self.run_dir, self.state_dict(), self.frames, self.config.keep_checkpoints)
 
     def lock(self) -> None:
@@ -389,26 +417,8 @@ class Trainer:
 
         Raises RunInUseError when another live process trains the same directory.
         """
-        if self._lock_file is not None:
-            return
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        handle = open(self.run_dir / LOCK_NAME, "a+")  # noqa: SIM115 - held open for the whole run
-        try:
-            import fcntl
-
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except ImportError:  # no fcntl (Windows): no protection
-            pass
-        except OSError:
-            handle.seek(0)
-            owner = handle.read().strip() or "another process"
-            handle.close()
-            raise RunInUseError(f"{self.run_dir} is being trained by {owner}; wait for it or stop it first") from None
-        handle.seek(0)
-        handle.truncate()
-        handle.write(f"pid {os.getpid()}")
-        handle.flush()
-        self._lock_file = handle
+        if self._lock_file is None:
+            self._lock_file = lock_run_dir(self.run_dir, f"pid {os.getpid()}")
 
     def unlock(self) -> None:
         """Let another trainer take the run directory (the end of `run`, normal or not)."""
@@ -419,7 +429,7 @@ class Trainer:
     def resume(self) -> bool:
         """Load the newest valid checkpoint; False when there is none."""
         self.lock()
-        for folder in (self.run_dir, self.run_dir / "checkpoints"):
+        for folder in (self.run_dir, self.run_dir / "checkpoints", self.run_dir / "checkpoints" / SEGMENT_DIR):
             for leftover in folder.glob(".*"):  # temporary files of a write that was killed
                 if leftover.is_file():
                     leftover.unlink()
@@ -442,6 +452,29 @@ class Trainer:
 
 # ----------------------------------------------------------------------------------------------
 # Opening a run directory.
+def lock_run_dir(run_dir: Path, owner: str) -> IO[str]:
+    """Take the run directory's lock (an advisory file lock the OS releases when the holder dies) and write
+    `owner` into it; close the returned file to release it. RunInUseError when another process holds it."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    handle = open(run_dir / LOCK_NAME, "a+")  # noqa: SIM115 - held open while the lock is held
+    try:
+        import fcntl
+
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except ImportError:  # no fcntl (Windows): no protection
+        pass
+    except OSError:
+        handle.seek(0)
+        holder = handle.read().strip() or "another process"
+        handle.close()
+        raise RunInUseError(f"{run_dir} is being trained by {holder}; wait for it or stop it first") from None
+    handle.seek(0)
+    handle.truncate()
+    handle.write(owner)
+    handle.flush()
+    return handle
+
+
 def default_run_dir(config: TrainConfig) -> Path:
     """runs/<preset>-<obs_set>-beta<beta>-seed<seed>."""
     return Path("runs") / f"{config.preset}-{config.env.obs_set}-beta{config.beta:g}-seed{config.seed}"
