@@ -1,9 +1,9 @@
 """The paper's figure experiments as resumable sweeps of training trials over settings and seeds.
 
 A trial is one training run directory `OUT/trials/<setting>-seed<seed>`: a finished trial (its
-`policy.pt` exists) is skipped and keeps only its newest checkpoint (enough to extend its budget with
-`train --resume`); an unfinished one resumes from its newest checkpoint, so an interrupted sweep started
-again with the same command loses at most one checkpoint interval per trial.
+`policy.pt` exists) is skipped and, like every finished run, keeps only its newest checkpoint (enough to
+extend its budget with `train --resume`); an unfinished one resumes from its newest checkpoint, so an
+interrupted sweep started again with the same command loses at most one checkpoint interval per trial.
 """
 
 from __future__ import annotations
@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from prosthetic_grasp.experiments.atomic_files import atomic_write_text
-from prosthetic_grasp.experiments.training.checkpoint import prune_checkpoints
 
 if TYPE_CHECKING:
     from prosthetic_grasp.experiments.training.config import TrainConfig
@@ -134,7 +133,6 @@ def run_trial(out: Path, trial: Trial, base: dict[str, Any]) -> dict[str, Any]:
     trainer = Trainer(config, run_dir)
     resumed = trainer.resume()
     row = trainer.run(progress=False)
-    prune_checkpoints(run_dir, keep=1)  # a finished trial is skipped, not resumed: its newest one is enough
     return {"trial": trial.name, "status": "resumed" if resumed else "trained", "test_return": row["test_return"]}
 
 
