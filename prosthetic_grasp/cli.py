@@ -232,6 +232,9 @@ def _evaluate_parser(sub: argparse._SubParsersAction) -> None:
         "writes RUN_DIR/robustness.json and robustness.png",
     )
     p.add_argument("--families", default=None, help="with --robustness: comma-separated families (default all)")
+    p.add_argument("--workers", type=_positive_int, default=None,
+                   help="with --robustness: cells measured at once, in processes (default 1; at most the cores). "
+                   "Finished cells are kept in RUN_DIR/robustness_cells/, so a grid started again resumes")  # fmt: skip
     _add_env_flags(p, "the run's own")
     p.set_defaults(func=_cmd_evaluate)
 
@@ -245,8 +248,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     options = _env_options(args, policy.env_options)
     if args.robustness:
         return _robustness(args, policy, options)
-    if args.families is not None:
-        raise UsageError("--families needs --robustness")
+    for flag in ("families", "workers"):
+        if getattr(args, flag) is not None:
+            raise UsageError(f"--{flag} needs --robustness")
     env = _make_env(options, render_mode="rgb_array" if args.video else None)
     summary, _ = record_rollouts(env, policy, args.episodes or 100, args.seed, video=args.video,
                                  video_episodes=args.video_episodes, description="evaluate")  # fmt: skip
@@ -262,13 +266,21 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _robustness(args: argparse.Namespace, policy: TrainedPolicy, options: EnvOptions) -> int:
+    import hashlib
+
     from prosthetic_grasp.experiments.studies.robustness import robustness_table, run_robustness
+    from prosthetic_grasp.experiments.studies.sweeps import default_workers
+    from prosthetic_grasp.experiments.training.trained_policy import run_policy_file
 
     if args.video:
         raise UsageError("--video and --robustness cannot be combined")
+    workers, cores = args.workers or 1, default_workers()
+    if workers > cores:
+        raise UsageError(f"--workers {workers} is more than the {cores} cores this machine gives; use at most {cores}")
     run_dir = Path(args.run_dir)
+    key = hashlib.sha256(run_policy_file(run_dir, args.checkpoint).read_bytes()).hexdigest()[:16]
     try:
-        rows = run_robustness(run_dir, policy, options, args.episodes or 30, args.seed, args.families)
+        rows = run_robustness(run_dir, policy, options, args.episodes or 30, args.seed, args.families, workers, key)
     except ValueError as exc:
         raise UsageError(_flag_message(exc)) from None
     if args.json:

@@ -9,7 +9,7 @@ from prosthetic_grasp.cli import main
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.datasets.demos import demo_transitions, open_dataset, record_demos
-from prosthetic_grasp.experiments.studies.robustness import GRID, robustness_grid
+from prosthetic_grasp.experiments.studies.robustness import GRID, expert_policy, robustness_grid
 from prosthetic_grasp.experiments.training.config import make_config
 from prosthetic_grasp.experiments.training.trainer import Trainer
 from prosthetic_grasp.expert import ScriptedExpert
@@ -82,6 +82,23 @@ def test_robustness_grid_measures_both_policies_on_the_same_seeds():
     assert weakest["label"] == GRID["actuator_strength"][2][0]
 
 
+def test_the_grid_in_two_processes_equals_it_in_one_and_resumes_from_its_cells(tmp_path):
+    families, policies = ["object_mass", "obs_delay"], {"expert": expert_policy}
+    one = robustness_grid(EnvOptions(obs_set="O5"), policies, 2, 3, families, progress=False)
+    cells = tmp_path / "cells"
+    two = robustness_grid(EnvOptions(obs_set="O5"), policies, 2, 3, families, progress=False, workers=2,
+                          cells_dir=cells)  # fmt: skip
+    assert one == two and len(list(cells.glob("*.json"))) == 7
+    (cells / "object_mass-2.json").unlink()  # as if the grid was stopped before this cell
+    kept = {p.name: p.stat().st_mtime_ns for p in cells.glob("*.json")}
+    again = robustness_grid(EnvOptions(obs_set="O5"), policies, 2, 3, families, progress=False, cells_dir=cells)
+    assert again == one and {p.name: p.stat().st_mtime_ns for p in cells.glob("*.json") if p.name in kept} == kept
+    # Another grid (1 episode a cell) in the same folder: its cells are measured, not taken from the first.
+    other = robustness_grid(EnvOptions(obs_set="O5"), policies, 1, 3, ["obs_delay"], progress=False,
+                            cells_dir=cells)  # fmt: skip
+    assert all(r["episodes"] == 1 for r in other)
+
+
 def test_evaluate_robustness_cli(tmp_path, capsys):
     run = tmp_path / "run"
     assert main(["train", "--no-progress", "--out", str(run), "--obs-set", "O5",
@@ -94,3 +111,7 @@ def test_evaluate_robustness_cli(tmp_path, capsys):
     assert (run / "robustness.png").stat().st_size > 10_000 and (run / "robustness.json").exists()
     assert main(["evaluate", str(run), "--robustness", "--families", "wind"]) == 2
     assert "unknown perturbation family 'wind'" in capsys.readouterr().err
+    for argv, needle in ((["--robustness", "--workers", "999"], "--workers 999 is more than the"),
+                         (["--workers", "2"], "--workers needs --robustness")):  # fmt: skip
+        assert main(["evaluate", str(run), *argv]) == 2
+        assert needle in capsys.readouterr().err

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import json
 import math
+import multiprocessing
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -73,6 +75,70 @@ def check_families(names: Sequence[str], transport: str = "min_jerk") -> list[st
     return list(names)
 
 
+Cell = tuple[str, int, str, dict[str, Any]]
+"""(family, level, label, settings) of one grid cell; level 0 is the paper's world."""
+
+
+def grid_cells(families: Sequence[str]) -> list[Cell]:
+    """The nominal cell, then each family's levels 1..3."""
+    cells: list[Cell] = [("nominal", 0, "paper", {})]
+    for family in families:
+        cells += [(family, level, label, kwargs) for level, (label, kwargs) in enumerate(GRID[family], start=1)]
+    return cells
+
+
+def measure_cell(
+    base: EnvOptions, cell: Cell, policies: dict[str, Callable[[int], Policy]], episodes: int, seed: int
+) -> list[dict[str, Any]]:
+    """One row per policy: its success and mean return over the same `episodes` seeds in this cell's world."""
+    family, level, label, kwargs = cell
+    env_kwargs = {k: v for k, v in kwargs.items() if k in ENV_ARGUMENTS}
+    options = {k: v for k, v in kwargs.items() if k not in ENV_ARGUMENTS}
+    env = ProstheticGraspEnv(base, **env_kwargs, randomization=DomainRandomization(**options))
+    rows = []
+    for name, make_policy in policies.items():
+        policy = make_policy(env.action_space.shape[0])
+        records, diverged = [], 0
+        for i in range(episodes):
+            try:
+                records.append(run_episode(env, policy, seed + i))
+            except PhysicsDivergenceError:  # counted as a failure, and reported
+                diverged += 1
+        successes = sum(r.success for r in records)
+        rows.append({"family": family, "level": level, "label": label, "policy": name,
+                     "success_rate": successes / episodes,
+                     "mean_return": sum(r.episode_return for r in records) / episodes,
+                     "episodes": episodes, "diverged": diverged})  # fmt: skip
+    env.close()
+    return rows
+
+
+class SamePolicy:
+    """A policy factory that hands out one given policy (picklable, for the grid's worker processes)."""
+
+    def __init__(self, policy: Policy) -> None:
+        self.policy = policy
+
+    def __call__(self, n_actions: int) -> Policy:
+        return self.policy
+
+
+def expert_policy(n_actions: int) -> Policy:
+    """The scripted expert for an environment's action count (picklable, for the grid's worker processes)."""
+    from prosthetic_grasp.expert import ScriptedExpert
+
+    return ScriptedExpert(n_actions=n_actions)
+
+
+def _start_worker() -> None:
+    import torch
+
+    from prosthetic_grasp.experiments.studies.sweeps import _die_with_parent
+
+    _die_with_parent()
+    torch.set_num_threads(1)
+
+
 def robustness_grid(
     env_options: EnvOptions,
     policies: dict[str, Callable[[int], Policy]],
@@ -80,41 +146,58 @@ def robustness_grid(
     seed: int,
     families: Sequence[str] | None = None,
     progress: bool = True,
+    workers: int = 1,
+    cells_dir: Path | None = None,
 ) -> list[dict[str, Any]]:
-    """Rows of (family, level, label, policy, success_rate, mean_return, episodes, diverged).
+    """Rows of (family, level, label, policy, success_rate, mean_return, episodes, diverged), in grid order.
 
-    An episode whose physics diverges counts as a failure and is counted in `diverged`.
+    An episode whose physics diverges counts as a failure and is counted in `diverged`. Every cell runs the
+    same seeds, so the rows do not depend on `workers`.
 
     Args:
         env_options: environment arguments of the run (its observation set, transport, ...).
-        policies: name -> factory of a policy for an environment's action count.
+        policies: name -> factory of a policy for an environment's action count (picklable with workers > 1:
+            `SamePolicy`, `expert_policy`).
         episodes: episodes per cell and policy (seeds seed, seed + 1, ...).
+        workers: cells measured at once, in spawned processes (1: here, one after another).
+        cells_dir: each finished cell is written here and taken from here when the same grid runs again, so
+            an interrupted grid resumes; a cell of another grid (episodes, seed, options, policies) is redone.
     """
-    families = list(families or families_for(env_options.transport))
-    cells: list[tuple[str, int, str, dict]] = [("nominal", 0, "paper", {})]
-    for family in families:
-        cells += [(family, level, label, kwargs) for level, (label, kwargs) in enumerate(GRID[family], start=1)]
+    cells = grid_cells(list(families or families_for(env_options.transport)))
     base = env_options.replace(randomization="")
-    rows = []
-    for family, level, label, kwargs in tqdm(cells, desc="robustness", unit="cell", disable=not progress):
-        env_kwargs = {k: v for k, v in kwargs.items() if k in ENV_ARGUMENTS}
-        options = {k: v for k, v in kwargs.items() if k not in ENV_ARGUMENTS}
-        env = ProstheticGraspEnv(base, **env_kwargs, randomization=DomainRandomization(**options))
-        for name, make_policy in policies.items():
-            policy = make_policy(env.action_space.shape[0])
-            records, diverged = [], 0
-            for i in range(episodes):
-                try:
-                    records.append(run_episode(env, policy, seed + i))
-                except PhysicsDivergenceError:  # counted as a failure, and reported
-                    diverged += 1
-            successes = sum(r.success for r in records)
-            rows.append({"family": family, "level": level, "label": label, "policy": name,
-                         "success_rate": successes / episodes,
-                         "mean_return": sum(r.episode_return for r in records) / episodes,
-                         "episodes": episodes, "diverged": diverged})  # fmt: skip
-        env.close()
-    return rows
+    spec = json.loads(json.dumps({"episodes": episodes, "seed": seed, "options": base.as_dict(),
+                                  "policies": sorted(policies)}))  # fmt: skip
+    done: dict[int, list[dict[str, Any]]] = {}
+    for i, (family, level, _, _) in enumerate(cells):
+        try:
+            saved = json.loads((cells_dir / f"{family}-{level}.json").read_text()) if cells_dir else {}
+        except (OSError, ValueError):
+            continue
+        if saved.get("spec") == spec:
+            done[i] = saved["rows"]
+    todo = [i for i in range(len(cells)) if i not in done]
+    bar = tqdm(total=len(cells), initial=len(done), desc="robustness", unit="cell", disable=not progress)
+
+    def finish(i: int, rows: list[dict[str, Any]]) -> None:
+        done[i] = rows
+        if cells_dir is not None:
+            family, level = cells[i][:2]
+            atomic_write_text(cells_dir / f"{family}-{level}.json", json.dumps({"spec": spec, "rows": rows}))
+        bar.update(1)
+
+    try:
+        if workers <= 1 or len(todo) <= 1:
+            for i in todo:
+                finish(i, measure_cell(base, cells[i], policies, episodes, seed))
+        else:
+            ctx = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(min(workers, len(todo)), mp_context=ctx, initializer=_start_worker) as pool:
+                futures = {pool.submit(measure_cell, base, cells[i], policies, episodes, seed): i for i in todo}
+                for future in as_completed(futures):
+                    finish(futures[future], future.result())
+    finally:
+        bar.close()
+    return [row for i in range(len(cells)) for row in done[i]]
 
 
 def run_robustness(
@@ -124,19 +207,18 @@ def run_robustness(
     episodes: int = 30,
     seed: int = 50_000_000,
     families: str | None = None,
+    workers: int = 1,
+    policy_key: str = "policy",
 ) -> list[dict[str, Any]]:
     """`evaluate --robustness`: the grid for a run's `policy` and the expert, written to RUN_DIR/robustness.json
-    and robustness.png. `families` is comma-separated (None: all that apply to the transport)."""
-    from prosthetic_grasp.expert import ScriptedExpert
-
+    and robustness.png. `families` is comma-separated (None: all that apply to the transport). Finished cells
+    are kept in RUN_DIR/robustness_cells/<policy_key>/, so the same grid started again resumes."""
     names = [f.strip() for f in (families or "").split(",") if f.strip()]
     chosen = check_families(names, options.transport) if names else families_for(options.transport)
     ProstheticGraspEnv(options).close()  # a bad option fails here, before any episode
-    policies: dict[str, Callable[[int], Policy]] = {
-        "trained": lambda n: policy,
-        "expert": lambda n: ScriptedExpert(n_actions=n),
-    }
-    rows = robustness_grid(options, policies, episodes, seed, chosen)
+    policies: dict[str, Callable[[int], Policy]] = {"trained": SamePolicy(policy), "expert": expert_policy}
+    cells_dir = run_dir / "robustness_cells" / policy_key
+    rows = robustness_grid(options, policies, episodes, seed, chosen, workers=workers, cells_dir=cells_dir)
     atomic_write_text(run_dir / "robustness.json", json.dumps(rows, indent=1))
     robustness_png(rows, run_dir / "robustness.png", title=f"{run_dir.name}: success under perturbations")
     return rows
