@@ -474,6 +474,55 @@ def _cmd_clean(args: argparse.Namespace) -> int:
     return 0
 
 
+def _solvable_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "solvable",
+        help="which recorded reaches this hand can grasp: a family of scripted experts tried on each reach",
+        description="Every member of the expert family (studies/solvability.py: gain, opening, closing target, "
+        "closing distances; 48 members, the paper's expert first) tries each selected reach once, at one grasp "
+        "point per reach. Writes the per-reach table (solvable, expert success, which members succeed) and "
+        "prints, per subject, the paper's expert, the oracle (best member per reach) and the single member best "
+        "on --train-subjects.",
+    )
+    p.add_argument("--out", default="solvable_reaches.csv", metavar="FILE.csv", help="the per-reach table")
+    p.add_argument("--workers", type=_positive_int, default=1, help="reaches at once, in processes (at most the cores)")
+    p.add_argument("--seed", type=int, default=70_000_000, help="grasp point of reach i drawn from seed + i")
+    p.add_argument("--train-subjects", default="01,02,03,04,05,06",
+                   help="subjects the single best member is chosen on (the others are held out)")  # fmt: skip
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    _add_env_flags(p, "the paper's world, with --transport human")
+    p.set_defaults(func=_cmd_solvable)
+
+
+def _cmd_solvable(args: argparse.Namespace) -> int:
+    from prosthetic_grasp.env.options import EnvOptions
+    from prosthetic_grasp.experiments.studies.solvability import solvability_table, summary, write_table
+    from prosthetic_grasp.experiments.studies.sweeps import default_workers
+
+    _check_file("--out", args.out, (".csv",))
+    if args.workers > default_workers():
+        raise UsageError(f"--workers {args.workers} is more than the {default_workers()} cores this machine gives")
+    if args.transport is None:
+        args.transport = "human"
+    options = _env_options(args, EnvOptions())
+    if options.transport != "human":
+        raise UsageError("solvable measures recorded reaches: drop --transport or give --transport human")
+    rows = solvability_table(options, args.seed, args.workers)
+    write_table(rows, Path(args.out))
+    result = summary(rows, [s.strip() for s in args.train_subjects.split(",") if s.strip()])
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(f"best single member on subjects {args.train_subjects}: {result['best_member']}")
+    print("| subject | reaches | paper expert | best single member | oracle (solvable) |")
+    print("|---|---|---|---|---|")
+    for subject, r in result["subjects"].items():
+        mark = " (held out)" if r["held_out"] else ""
+        print(f"| {subject}{mark} | {r['reaches']} | {r['expert']:.0%} | {r['best_member']:.0%} | {r['oracle']:.0%} |")
+    print(f"table: {args.out}")
+    return 0
+
+
 def _doctor_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("doctor", help="what a bug report needs: versions, rendering backend, CPU (bf16, cores)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
@@ -500,7 +549,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"prosthetic-grasp {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=OneLineErrorParser)
     for add in (_rollout_parser, _train_parser, _evaluate_parser, _experiment_parser, _figure_parser,
-                _export_parser, _demos_parser, _clean_parser, _doctor_parser):  # fmt: skip
+                _export_parser, _demos_parser, _clean_parser, _solvable_parser, _doctor_parser):  # fmt: skip
         add(sub)
     return parser
 

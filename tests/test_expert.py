@@ -1,5 +1,7 @@
 """The scripted expert (eq. 5) against random and always-close actions."""
 
+import json
+
 import numpy as np
 import pytest
 from conftest import rollout
@@ -68,3 +70,18 @@ def test_expert_action_wrapper_puts_the_expert_action_into_info():
     assert info["expert_action"].shape == (1,)
     _, _, _, _, info2 = env.step(info["expert_action"])
     assert info2["expert_action"] == pytest.approx(ScriptedExpert().act(info2))
+
+
+def test_expert_presets_and_the_reach_expert_on_both_transports(capsys):
+    from prosthetic_grasp.cli import main
+    from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS
+
+    assert ScriptedExpert.preset("paper") == ScriptedExpert()
+    reach = ScriptedExpert.preset("reach", n_actions=5)
+    assert reach.n_actions == 5 and reach.h_open == EXPERT_PRESETS["reach"]["h_open"]
+    with pytest.raises(ValueError, match="unknown expert 'best'"):
+        ScriptedExpert.preset("best")
+    assert main(["rollout", "--policy", "reach-expert", "--episodes", "3", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["success_rate"] == 1.0  # the paper's world still grasped
+    assert main(["train", "--expert", "best", "--frames", "100"]) == 2
+    assert "expert='best' is not allowed: choose one of paper, reach" in capsys.readouterr().err

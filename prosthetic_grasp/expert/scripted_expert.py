@@ -8,6 +8,15 @@ from typing import Any
 
 import numpy as np
 
+EXPERT_PRESETS: dict[str, dict[str, float]] = {
+    "paper": {},  # eq. (5) with the paper's values (and close_distance, docs/differences.md)
+    # The member of the expert family (experiments/studies/solvability.py) that grasped most recorded reaches
+    # of subjects 01-06: open fully, close harder and earlier. 92.8 % on fresh reaches of the held-out
+    # subjects 07 and 08 (the paper's values: 59.5 %), and 100 % on the minimum-jerk model (docs/results.md).
+    "reach": {"gain": 4.0, "h_open": 0.0, "h_closed": 1.0, "critical_distance": 0.3, "close_distance": 0.12},
+}
+"""Named parameter sets of `ScriptedExpert` (`ScriptedExpert.preset(name)`, the training option `expert`)."""
+
 
 @dataclass(frozen=True)
 class ScriptedExpert:
@@ -43,6 +52,13 @@ class ScriptedExpert:
             raise ValueError("critical_distance and close_distance must be >= 0")
         if self.n_actions not in (1, 5):
             raise ValueError(f"n_actions must be 1 (synergy) or 5 (fingers), got {self.n_actions}")
+
+    @classmethod
+    def preset(cls, name: str, n_actions: int = 1) -> ScriptedExpert:
+        """The expert of `EXPERT_PRESETS[name]`."""
+        if name not in EXPERT_PRESETS:
+            raise ValueError(f"unknown expert {name!r}; choose one of {', '.join(EXPERT_PRESETS)}")
+        return cls(**EXPERT_PRESETS[name], n_actions=n_actions)
 
     def is_closing(self, info: Mapping[str, Any]) -> bool:
         """True in the second phase of eq. (5)."""

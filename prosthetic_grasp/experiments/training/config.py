@@ -7,6 +7,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from prosthetic_grasp.env.options import OPTION_NAMES, EnvOptionError, EnvOptions, option
+from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS
 from prosthetic_grasp.system_info import bf16_supported
 
 
@@ -24,6 +25,9 @@ class TrainConfig:
     seed: int = option(0, "seed of networks, replay sampling and environments")
     env: EnvOptions = field(default_factory=EnvOptions, metadata={"help": "the environment's options (env/options.py)"})
     beta: float = option(0.3, "demo-use ratio: floor(beta M) of each minibatch comes from the expert buffer")
+    expert: str = option(
+        "paper", "the scripted expert that fills D': paper (eq. 5 as published) or reach (chosen on recorded reaches)"
+    )
     expert_dataset: str = option(
         "", "fill the expert buffer from this Minari dataset ('prosthetic-grasp demos') instead of live expert steps"
     )
@@ -170,6 +174,8 @@ def validate(c: TrainConfig) -> None:
 
     if c.preset not in PRESETS:
         raise bad("preset", f"choose one of {', '.join(PRESETS)}")
+    if c.expert not in EXPERT_PRESETS:
+        raise bad("expert", f"choose one of {', '.join(EXPERT_PRESETS)}")
     try:
         c.env.human_reaches()  # the recordings load and the selection is not empty
     except EnvOptionError as exc:

@@ -120,7 +120,7 @@ class Trainer:
         n_obs, n_act = agent_env.observation_space.shape[0], agent_env.action_space.shape[0]
         agent_class = FusedSAC if c.fused_update else SAC
         self.agent = agent_class(n_obs, n_act, sac_settings(c), seed=c.seed)
-        self.expert = ScriptedExpert(n_actions=n_act)
+        self.expert = ScriptedExpert.preset(c.expert, n_actions=n_act)
         self.rollout_buffer = ReplayBuffer(c.buffer_size, n_obs, n_act)
         self.expert_buffer = ReplayBuffer(c.buffer_size, n_obs, n_act)
         self.normalizer = ObservationNormalizer(n_obs, enabled=c.normalize_obs)

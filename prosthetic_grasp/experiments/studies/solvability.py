@@ -1,0 +1,128 @@
+"""What this hand can do on each recorded reach: a parameterized family of scripted experts, every member tried
+once on every reach (the same grasp point for all members), as the authors' follow-up counted only settings
+some member of such a family could solve.
+
+A reach is *solvable* when at least one member grasps and lifts the object on it; the *oracle* success rate
+(the best member per reach) is the fraction of solvable reaches: the physical upper bound of this hand with
+this closing behaviour on these reaches. `prosthetic-grasp solvable` writes the per-reach table.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import multiprocessing
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
+from prosthetic_grasp.env.options import EnvOptions
+from prosthetic_grasp.experiments.atomic_files import atomic_write_text
+from prosthetic_grasp.experiments.rollout import run_episode
+from prosthetic_grasp.expert import ScriptedExpert
+
+FAMILY_GRID: dict[str, tuple[float, ...]] = {
+    "gain": (2.0, 4.0),  # K: command per unit of closure error
+    "h_open": (0.2, 0.0),  # closure held while approaching (0: fully open)
+    "h_closed": (0.8, 1.0),  # closure target once closing
+    "critical_distance": (0.15, 0.3, 0.5),  # d_c: close once the normalized distance is below it
+    "close_distance": (0.075, 0.12),  # also close once the palm centre is this near the object axis (m)
+}
+"""The family's parameters and values; member 0 is the paper's expert (the first value of each)."""
+
+FAMILY: tuple[dict[str, float], ...] = tuple(
+    dict(zip(FAMILY_GRID, v)) for v in itertools.product(*FAMILY_GRID.values())
+)
+"""Every combination: 48 members."""
+
+TABLE_FIELDS = ("reach", "subject", "start_style", "solvable", "expert_success", "members_succeeding", "successes")
+
+
+def reach_outcomes(options: EnvOptions, reach: str, seed: int) -> dict[str, Any]:
+    """One episode of every family member on `reach` (the grasp point drawn from `seed`, the same for all)."""
+    env = ProstheticGraspEnv(options.replace(reach_ids=reach, subjects="", start_styles=""))
+    successes = []
+    for member in FAMILY:
+        expert = ScriptedExpert(**member, n_actions=env.action_space.shape[0])
+        try:
+            successes.append(run_episode(env, expert, seed).success)
+        except PhysicsDivergenceError:
+            successes.append(False)
+    recording = env.reaches[0]
+    env.close()
+    return {"reach": reach, "subject": recording.subject, "start_style": recording.start_style,
+            "solvable": any(successes), "expert_success": successes[0], "members_succeeding": sum(successes),
+            "successes": "".join("1" if s else "0" for s in successes)}  # fmt: skip
+
+
+def solvability_table(options: EnvOptions, seed: int = 70_000_000, workers: int = 1,
+                      progress: bool = True) -> list[dict[str, Any]]:  # fmt: skip
+    """`reach_outcomes` of every reach `options` selects (reach i with seed + i), on `workers` processes."""
+    if options.transport != "human":
+        raise ValueError("solvability is measured on recorded reaches: --transport human")
+    reaches = [r.name for r in options.human_reaches()]
+    jobs = [(options, name, seed + i) for i, name in enumerate(reaches)]
+    bar = tqdm(total=len(jobs), desc="reaches", unit="reach", disable=not progress)
+    try:
+        if workers <= 1:
+            rows = []
+            for job in jobs:
+                rows.append(reach_outcomes(*job))
+                bar.update(1)
+            return rows
+        from prosthetic_grasp.experiments.studies.robustness import _start_worker
+
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_start_worker) as pool:
+            futures = [pool.submit(reach_outcomes, *job) for job in jobs]
+            out = []
+            for future in futures:  # in reach order
+                out.append(future.result())
+                bar.update(1)
+            return out
+    finally:
+        bar.close()
+
+
+def write_table(rows: Sequence[dict[str, Any]], path: Path) -> None:
+    """The per-reach table as CSV (atomically); `successes` has one 0/1 per member of FAMILY, in order."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=TABLE_FIELDS)
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write_text(path, buf.getvalue())
+
+
+def read_table(path: Path) -> list[dict[str, Any]]:
+    """A table written by `write_table`."""
+    with open(path, newline="") as f:
+        return [{**r, "solvable": r["solvable"] == "True", "expert_success": r["expert_success"] == "True",
+                 "members_succeeding": int(r["members_succeeding"])} for r in csv.DictReader(f)]  # fmt: skip
+
+
+def member_success(rows: Sequence[dict[str, Any]]) -> np.ndarray:
+    """(reaches, members) 0/1 matrix of the table's outcomes."""
+    return np.array([[c == "1" for c in r["successes"]] for r in rows], dtype=float)
+
+
+def summary(rows: Sequence[dict[str, Any]], train_subjects: Sequence[str]) -> dict[str, Any]:
+    """Per subject: the paper's expert, the oracle, and the one member best on `train_subjects` (a fixed rule
+    chosen without the other subjects' reaches)."""
+    matrix = member_success(rows)
+    train = np.array([r["subject"] in train_subjects for r in rows])
+    best = int(np.argmax(matrix[train].mean(0))) if train.any() else 0
+    out: dict[str, Any] = {"best_member": FAMILY[best], "best_member_index": best, "subjects": {}}
+    for subject in sorted({r["subject"] for r in rows}):
+        mask = np.array([r["subject"] == subject for r in rows])
+        out["subjects"][subject] = {
+            "reaches": int(mask.sum()), "expert": float(matrix[mask, 0].mean()),
+            "oracle": float(matrix[mask].max(1).mean()), "best_member": float(matrix[mask, best].mean()),
+            "held_out": subject not in train_subjects,
+        }  # fmt: skip
+    return out
