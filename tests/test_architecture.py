@@ -10,6 +10,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "prosthetic_grasp"
 SHARED = "experiments.shared"
 
+_TRAINING = {"agent", "env", "expert", "system_info", SHARED, "experiments.datasets", "experiments.training"}
 ALLOWED: dict[str, set[str]] = {
     "env": {"env"},
     "expert": {"env", "expert"},
@@ -18,25 +19,8 @@ ALLOWED: dict[str, set[str]] = {
     "system_info": {"env"},
     SHARED: {"env", "expert", SHARED},
     "experiments.datasets": {"env", "expert", SHARED, "experiments.datasets"},
-    "experiments.training": {
-        "agent",
-        "env",
-        "expert",
-        "system_info",
-        SHARED,
-        "experiments.datasets",
-        "experiments.training",
-    },  # fmt: skip
-    "experiments.studies": {
-        "agent",
-        "env",
-        "expert",
-        "system_info",
-        SHARED,
-        "experiments.datasets",
-        "experiments.training",
-        "experiments.studies",
-    },  # fmt: skip
+    "experiments.training": _TRAINING,
+    "experiments.studies": _TRAINING | {"experiments.studies"},
     "experiments.deployment": {"agent", "runtime", SHARED, "experiments.training", "experiments.deployment"},
 }
 

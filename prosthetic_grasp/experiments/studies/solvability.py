@@ -10,7 +10,6 @@ this closing behaviour on these reaches. `prosthetic-grasp solvable` writes the 
 from __future__ import annotations
 
 import csv
-import io
 import itertools
 import multiprocessing
 from collections.abc import Sequence
@@ -23,7 +22,7 @@ from tqdm import tqdm
 
 from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
 from prosthetic_grasp.env.options import EnvOptions
-from prosthetic_grasp.experiments.atomic_files import atomic_write_text
+from prosthetic_grasp.experiments.atomic_files import atomic_write_csv
 from prosthetic_grasp.experiments.rollout import run_episode
 from prosthetic_grasp.expert import ScriptedExpert
 
@@ -92,11 +91,7 @@ def solvability_table(options: EnvOptions, seed: int = 70_000_000, workers: int 
 
 def write_table(rows: Sequence[dict[str, Any]], path: Path) -> None:
     """The per-reach table as CSV (atomically); `successes` has one 0/1 per member of FAMILY, in order."""
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=TABLE_FIELDS)
-    writer.writeheader()
-    writer.writerows(rows)
-    atomic_write_text(path, buf.getvalue())
+    atomic_write_csv(path, rows, TABLE_FIELDS)
 
 
 def read_table(path: Path) -> list[dict[str, Any]]:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import io
 import json
 import multiprocessing
 import os
@@ -22,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from prosthetic_grasp.experiments.atomic_files import atomic_write_text
+from prosthetic_grasp.experiments.atomic_files import atomic_write_csv, atomic_write_text
 
 if TYPE_CHECKING:
     from prosthetic_grasp.experiments.training.config import TrainConfig
@@ -201,11 +200,7 @@ def collect_results(out: Path, trials: list[Trial]) -> list[dict[str, Any]]:
 
 
 def write_results_csv(rows: list[dict[str, Any]], path: Path) -> None:
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=RESULT_FIELDS)
-    writer.writeheader()
-    writer.writerows(rows)
-    atomic_write_text(path, buf.getvalue())
+    atomic_write_csv(path, rows, RESULT_FIELDS)
 
 
 def sweep_spec(experiment: str, seeds: int, base: dict[str, Any]) -> dict[str, Any]:

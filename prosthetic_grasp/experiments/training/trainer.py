@@ -5,7 +5,6 @@ This is the one place that wires the environment, the scripted expert and the le
 
 from __future__ import annotations
 
-import csv
 import io
 import json
 import math
@@ -29,7 +28,7 @@ from prosthetic_grasp.agent.normalization import ObservationNormalizer
 from prosthetic_grasp.agent.replay_buffer import ReplayBuffer, sample_mixed
 from prosthetic_grasp.agent.sac import SAC, SACSettings
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
-from prosthetic_grasp.experiments.atomic_files import atomic_write_bytes, atomic_write_text
+from prosthetic_grasp.experiments.atomic_files import atomic_write_bytes, atomic_write_csv, atomic_write_text
 from prosthetic_grasp.experiments.rollout import run_episode
 from prosthetic_grasp.experiments.training.checkpoint import (
     SEGMENT_DIR,
@@ -334,11 +333,7 @@ class Trainer:
         return SummaryWriter(str(self.run_dir / "tensorboard"), purge_step=self.frames or None)
 
     def _write_metrics_csv(self) -> None:
-        buf = io.StringIO()
-        writer = csv.DictWriter(buf, fieldnames=METRIC_FIELDS)
-        writer.writeheader()
-        writer.writerows(self.metrics)
-        atomic_write_text(self.run_dir / "metrics.csv", buf.getvalue())
+        atomic_write_csv(self.run_dir / "metrics.csv", self.metrics, METRIC_FIELDS)
 
     def _write_learning_curve(self) -> None:
         from prosthetic_grasp.experiments.plots import learning_curve_png
