@@ -507,6 +507,7 @@ def _cmd_solvable(args: argparse.Namespace) -> int:
     options = _env_options(args, EnvOptions())
     if options.transport != "human":
         raise UsageError("solvable measures recorded reaches: drop --transport or give --transport human")
+    _make_env(options).close()  # the recordings load and the selection is not empty, before any episode
     rows = solvability_table(options, args.seed, args.workers)
     write_table(rows, Path(args.out))
     result = summary(rows, [s.strip() for s in args.train_subjects.split(",") if s.strip()])

@@ -51,7 +51,9 @@ def test_solvable_command_writes_the_table_and_refuses_bad_input(tmp_path, capsy
     assert np.isclose(result["subjects"]["01"]["oracle"], float(rows[0]["solvable"]))
     for argv, needle in ((["--transport", "min_jerk"], "solvable measures recorded reaches"),
                          (["--workers", "999"], "--workers 999 is more than"),
-                         (["--out", str(tmp_path / "t.txt")], "must end in .csv")):  # fmt: skip
+                         (["--out", str(tmp_path / "t.txt")], "must end in .csv"),
+                         (["--reaches", str(tmp_path / "none")], "does not exist"),
+                         (["--subjects", "09"], "unknown subject 09")):  # fmt: skip
         assert main(["solvable", *argv]) == 2
         err = capsys.readouterr().err.strip()
         assert needle in err and len(err.splitlines()) == 1
