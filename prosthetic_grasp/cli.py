@@ -97,6 +97,16 @@ def _check_file(flag: str, path: str | None, suffixes: tuple[str, ...]) -> None:
         raise UsageError(str(exc)) from None
 
 
+def _check_workers(workers: int) -> None:
+    """A worker count the cores allow, checked before any work."""
+    from prosthetic_grasp.experiments.studies.process_pool import check_workers
+
+    try:
+        check_workers(workers)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
 def _rollout_parser(sub: argparse._SubParsersAction) -> None:
     from prosthetic_grasp.expert import SCRIPTED_POLICIES
 
@@ -269,14 +279,12 @@ def _robustness(args: argparse.Namespace, policy: TrainedPolicy, options: EnvOpt
     import hashlib
 
     from prosthetic_grasp.experiments.studies.robustness import robustness_table, run_robustness
-    from prosthetic_grasp.experiments.studies.sweeps import default_workers
     from prosthetic_grasp.experiments.training.trained_policy import run_policy_file
 
     if args.video:
         raise UsageError("--video and --robustness cannot be combined")
-    workers, cores = args.workers or 1, default_workers()
-    if workers > cores:
-        raise UsageError(f"--workers {workers} is more than the {cores} cores this machine gives; use at most {cores}")
+    workers = args.workers or 1
+    _check_workers(workers)
     run_dir = Path(args.run_dir)
     key = hashlib.sha256(run_policy_file(run_dir, args.checkpoint).read_bytes()).hexdigest()[:16]
     try:
@@ -497,11 +505,9 @@ def _solvable_parser(sub: argparse._SubParsersAction) -> None:
 def _cmd_solvable(args: argparse.Namespace) -> int:
     from prosthetic_grasp.env.options import EnvOptions
     from prosthetic_grasp.experiments.studies.solvability import solvability_table, summary, write_table
-    from prosthetic_grasp.experiments.studies.sweeps import default_workers
 
     _check_file("--out", args.out, (".csv",))
-    if args.workers > default_workers():
-        raise UsageError(f"--workers {args.workers} is more than the {default_workers()} cores this machine gives")
+    _check_workers(args.workers)
     if args.transport is None:
         args.transport = "human"
     options = _env_options(args, EnvOptions())

@@ -57,3 +57,11 @@ def atomic_write_csv(path: Path, rows: Iterable[Mapping[str, Any]], fields: Sequ
     writer.writeheader()
     writer.writerows(rows)
     atomic_write_text(path, buf.getvalue())
+
+
+def remove_unfinished_writes(folder: Path) -> None:
+    """Delete, anywhere under `folder`, the temporary files `atomic_path` leaves when its writer is killed
+    (their names start with a dot)."""
+    for leftover in folder.rglob(".*"):
+        if leftover.is_file():
+            leftover.unlink()

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import torch
 
+from prosthetic_grasp.experiments.atomic_files import remove_unfinished_writes
 from prosthetic_grasp.experiments.training.checkpoint import CHECKPOINT_DIR, list_checkpoints, prune_checkpoints
 from prosthetic_grasp.experiments.training.trainer import RunDirError, RunInUseError, lock_run_dir
 
@@ -65,9 +66,7 @@ def clean_run(run_dir: Path, keep: str = "resumable") -> int:
     lock = lock_run_dir(run_dir, "prosthetic-grasp clean")
     try:
         before = disk_usage(run_dir)
-        for leftover in run_dir.rglob(".*"):  # temporary files of a write that was killed
-            if leftover.is_file() and leftover.name.startswith("."):
-                leftover.unlink()
+        remove_unfinished_writes(run_dir)
         if keep == "policies":
             shutil.rmtree(run_dir / CHECKPOINT_DIR, ignore_errors=True)
         else:

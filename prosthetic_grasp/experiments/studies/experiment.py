@@ -14,6 +14,7 @@ from tqdm import tqdm
 
 from prosthetic_grasp.experiments.atomic_files import atomic_write_text
 from prosthetic_grasp.experiments.studies import sweeps
+from prosthetic_grasp.experiments.studies.process_pool import check_workers, default_workers
 from prosthetic_grasp.experiments.studies.sweep_statistics import figure_png, markdown_table, summarize
 from prosthetic_grasp.experiments.training.config import ConfigError
 
@@ -42,11 +43,11 @@ def _check_engine(engine: str, workers: int, address: str | None) -> None:
         raise ExperimentError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
     if address is not None and engine != "ray":
         raise ExperimentError("--address needs --engine ray")
-    cores = sweeps.default_workers()
-    if workers > cores and address is None:
-        raise ExperimentError(
-            f"--workers {workers} is more than the {cores} cores this machine gives; use at most {cores}"
-        )
+    if address is None:  # a Ray cluster brings its own cores
+        try:
+            check_workers(workers)
+        except ValueError as exc:
+            raise ExperimentError(str(exc)) from None
     if engine == "ray":
         from prosthetic_grasp.experiments.studies.ray_engine import RayEngineError, _probe
 
@@ -102,7 +103,7 @@ def run_experiment(
         ExperimentError: before anything is trained or written.
     """
     base = dict(base or {})
-    workers = workers or sweeps.default_workers()
+    workers = workers or default_workers()
     out = Path(out or f"runs/{name}")
     sources = [Path(d) for d in reuse]
     _check_engine(engine, workers, address)

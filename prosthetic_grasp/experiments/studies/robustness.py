@@ -8,9 +8,7 @@ from __future__ import annotations
 
 import json
 import math
-import multiprocessing
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +20,7 @@ from prosthetic_grasp.env.randomization import DomainRandomization
 from prosthetic_grasp.experiments.atomic_files import atomic_write_text
 from prosthetic_grasp.experiments.plots import plt, save_figure
 from prosthetic_grasp.experiments.rollout import Policy, run_episode
+from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
 
 # family -> levels 1..3 as (label, randomization options or environment arguments).
 GRID: dict[str, list[tuple[str, dict[str, Any]]]] = {
@@ -130,15 +129,6 @@ def expert_policy(n_actions: int) -> Policy:
     return ScriptedExpert(n_actions=n_actions)
 
 
-def _start_worker() -> None:
-    import torch
-
-    from prosthetic_grasp.experiments.studies.sweeps import _die_with_parent
-
-    _die_with_parent()
-    torch.set_num_threads(1)
-
-
 def robustness_grid(
     env_options: EnvOptions,
     policies: dict[str, Callable[[int], Policy]],
@@ -178,23 +168,16 @@ def robustness_grid(
     todo = [i for i in range(len(cells)) if i not in done]
     bar = tqdm(total=len(cells), initial=len(done), desc="robustness", unit="cell", disable=not progress)
 
-    def finish(i: int, rows: list[dict[str, Any]]) -> None:
-        done[i] = rows
+    def finish(k: int, rows: list[dict[str, Any]]) -> None:
+        done[todo[k]] = rows
         if cells_dir is not None:
-            family, level = cells[i][:2]
+            family, level = cells[todo[k]][:2]
             atomic_write_text(cells_dir / f"{family}-{level}.json", json.dumps({"spec": spec, "rows": rows}))
         bar.update(1)
 
     try:
-        if workers <= 1 or len(todo) <= 1:
-            for i in todo:
-                finish(i, measure_cell(base, cells[i], policies, episodes, seed))
-        else:
-            ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(min(workers, len(todo)), mp_context=ctx, initializer=_start_worker) as pool:
-                futures = {pool.submit(measure_cell, base, cells[i], policies, episodes, seed): i for i in todo}
-                for future in as_completed(futures):
-                    finish(futures[future], future.result())
+        jobs = [(base, cells[i], policies, episodes, seed) for i in todo]
+        map_in_processes(measure_cell, jobs, workers, on_done=finish)
     finally:
         bar.close()
     return [row for i in range(len(cells)) for row in done[i]]

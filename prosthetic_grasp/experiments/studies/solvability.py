@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import csv
 import itertools
-import multiprocessing
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +22,7 @@ from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGra
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.atomic_files import atomic_write_csv
 from prosthetic_grasp.experiments.rollout import run_episode
+from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
 from prosthetic_grasp.expert import ScriptedExpert
 
 FAMILY_GRID: dict[str, tuple[float, ...]] = {
@@ -69,22 +68,7 @@ def solvability_table(options: EnvOptions, seed: int = 70_000_000, workers: int 
     jobs = [(options, name, seed + i) for i, name in enumerate(reaches)]
     bar = tqdm(total=len(jobs), desc="reaches", unit="reach", disable=not progress)
     try:
-        if workers <= 1:
-            rows = []
-            for job in jobs:
-                rows.append(reach_outcomes(*job))
-                bar.update(1)
-            return rows
-        from prosthetic_grasp.experiments.studies.robustness import _start_worker
-
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_start_worker) as pool:
-            futures = [pool.submit(reach_outcomes, *job) for job in jobs]
-            out = []
-            for future in futures:  # in reach order
-                out.append(future.result())
-                bar.update(1)
-            return out
+        return map_in_processes(reach_outcomes, jobs, workers, on_done=lambda index, row: bar.update(1))
     finally:
         bar.close()
 

@@ -8,7 +8,6 @@ interrupted sweep started again with the same command loses at most one checkpoi
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import json
 import multiprocessing
@@ -22,6 +21,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from prosthetic_grasp.experiments.atomic_files import atomic_write_csv, atomic_write_text
+from prosthetic_grasp.experiments.studies.process_pool import die_with_parent
 
 if TYPE_CHECKING:
     from prosthetic_grasp.experiments.training.config import TrainConfig
@@ -135,18 +135,6 @@ def run_trial(out: Path, trial: Trial, base: dict[str, Any]) -> dict[str, Any]:
     return {"trial": trial.name, "status": "resumed" if resumed else "trained", "test_return": row["test_return"]}
 
 
-def _die_with_parent() -> None:
-    """On Linux, end this worker when the sweep's process dies (a `kill PID` of the sweep would otherwise leave
-    workers training on; the run-directory lock keeps a restarted sweep from training the same trial twice)."""
-    import ctypes
-    import signal
-    import sys
-
-    if sys.platform.startswith("linux"):
-        with contextlib.suppress(OSError):
-            ctypes.CDLL("libc.so.6").prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-
-
 def _worker(out: Path, trial: Trial, base: dict[str, Any]) -> dict[str, Any]:
     try:
         return run_trial(out, trial, base)
@@ -169,7 +157,7 @@ def run_local(
         return results
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(
-        max_workers=min(workers, len(pending)), mp_context=ctx, initializer=_die_with_parent
+        max_workers=min(workers, len(pending)), mp_context=ctx, initializer=die_with_parent
     ) as pool:
         futures = {pool.submit(_worker, out, t, base) for t in pending}
         while futures:
@@ -217,7 +205,3 @@ def check_or_write_spec(out: Path, spec: dict[str, Any]) -> None:
                 f"{out} holds a different sweep ({saved['experiment']}, {saved['base']}); use another --out"
             )
     atomic_write_text(path, json.dumps(spec, indent=1))
-
-
-def default_workers() -> int:
-    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)

@@ -28,10 +28,14 @@ from prosthetic_grasp.agent.normalization import ObservationNormalizer
 from prosthetic_grasp.agent.replay_buffer import ReplayBuffer, sample_mixed
 from prosthetic_grasp.agent.sac import SAC, SACSettings
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
-from prosthetic_grasp.experiments.atomic_files import atomic_write_bytes, atomic_write_csv, atomic_write_text
+from prosthetic_grasp.experiments.atomic_files import (
+    atomic_write_bytes,
+    atomic_write_csv,
+    atomic_write_text,
+    remove_unfinished_writes,
+)
 from prosthetic_grasp.experiments.rollout import run_episode
 from prosthetic_grasp.experiments.training.checkpoint import (
-    SEGMENT_DIR,
     load_latest_valid,
     package_versions,
     prune_checkpoints,
@@ -424,10 +428,7 @@ class Trainer:
     def resume(self) -> bool:
         """Load the newest valid checkpoint; False when there is none."""
         self.lock()
-        for folder in (self.run_dir, self.run_dir / "checkpoints", self.run_dir / "checkpoints" / SEGMENT_DIR):
-            for leftover in folder.glob(".*"):  # temporary files of a write that was killed
-                if leftover.is_file():
-                    leftover.unlink()
+        remove_unfinished_writes(self.run_dir)
         found = load_latest_valid(self.run_dir)
         if found is None:
             return False
