@@ -19,7 +19,7 @@ from prosthetic_grasp.cli_flags import add_flags, flag_name, given_values, parse
 if TYPE_CHECKING:
     from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
     from prosthetic_grasp.env.options import EnvOptions
-    from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy
+    from prosthetic_grasp.experiments.training.trained_policy import RunPolicy
 
 
 class UsageError(Exception):
@@ -216,7 +216,7 @@ def _add_run_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--checkpoint", default="final", help=f"which policy: {CHECKPOINT_CHOICES}")
 
 
-def _load_policy(args: argparse.Namespace) -> TrainedPolicy:
+def _load_policy(args: argparse.Namespace) -> RunPolicy:
     """The run's policy that --checkpoint names; a missing or damaged file is a usage error."""
     from prosthetic_grasp.experiments.training.checkpoint import CorruptCheckpointError
     from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
@@ -278,7 +278,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _robustness(args: argparse.Namespace, policy: TrainedPolicy, options: EnvOptions) -> int:
+def _robustness(args: argparse.Namespace, policy: RunPolicy, options: EnvOptions) -> int:
     import hashlib
 
     from prosthetic_grasp.experiments.studies.robustness import robustness_table, run_robustness
@@ -425,6 +425,7 @@ def _export_parser(sub: argparse._SubParsersAction) -> None:
 
 def _cmd_export(args: argparse.Namespace) -> int:
     from prosthetic_grasp.experiments.deployment.export import export_policy, missing_requirement
+    from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy
 
     problem = missing_requirement(args.format)  # before the policy loads
     if problem:
@@ -434,7 +435,59 @@ def _cmd_export(args: argparse.Namespace) -> int:
         out = export_policy(policy, args.format, args.out, source=f"{args.run_dir} ({args.checkpoint})")
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    print(f"exported {args.format}: {out} ({policy.n_obs} measurements -> {policy.n_act} command)")
+    inputs = f"{policy.n_obs} measurements" if isinstance(policy, TrainedPolicy) else "image and sensed vector"
+    print(f"exported {args.format}: {out} ({inputs} -> {policy.n_act} command)")
+    return 0
+
+
+def _distill_parser(sub: argparse._SubParsersAction) -> None:
+    from prosthetic_grasp.experiments.training.distill import DistillConfig
+
+    p = sub.add_parser(
+        "distill",
+        help="distill a trained state policy into a palm-camera student (O6) by DAgger",
+        description="The teacher (RUN_DIR's policy) acts first, then the student; the teacher labels every state "
+        "the student reaches, and the student is trained on all of it. The student's world is the teacher's with "
+        "--obs-set O6 and the environment flags given on top (e.g. --transport human, --randomization camera). "
+        "--out is a run directory (evaluate and figure work on it); run the same command again to continue it.",
+    )
+    _add_run_flags(p)
+    p.add_argument("--out", required=True, metavar="DIR", help="the student's run directory")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_flags(p, DistillConfig, "distillation settings")
+    _add_env_flags(p, "the teacher's, with --obs-set O6")
+    p.set_defaults(func=_cmd_distill)
+
+
+def _cmd_distill(args: argparse.Namespace) -> int:
+    from prosthetic_grasp.env.options import EnvOptionError, EnvOptions
+    from prosthetic_grasp.experiments.training.distill import DistillConfig, distill, student_options
+    from prosthetic_grasp.experiments.training.trained_policy import run_policy_file
+
+    teacher = _load_policy(args)
+    try:
+        config = DistillConfig(**given_values(args, DistillConfig))
+        config.check()
+        options = student_options(teacher, given_values(args, EnvOptions))  # type: ignore[arg-type]
+    except EnvOptionError as exc:
+        raise UsageError(_flag_message(exc)) from None
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    _make_env(options).close()  # a bad option or no OpenGL fails here, before any episode
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {str(out)!r} is a file; choose a directory")
+    try:
+        distiller, resumed = distill(run_policy_file(args.run_dir, args.checkpoint), options, config, out,
+                                     progress=not args.no_progress)  # fmt: skip
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    row = distiller.metrics[-1]
+    print(f"{'continued' if resumed else 'distilled'} {out}: {row['iteration']} iterations, {row['frames']} frames, "
+          f"student test success {row['test_success']:.0%} (teacher {row['teacher_test_success']:.0%}), "
+          f"{row['wall_time_s'] / 60:.1f} min")  # fmt: skip
+    print(f"files: {out}/policy.pt, best_policy.pt, metrics.csv, learning_curve.png; "
+          f"evaluate it: prosthetic-grasp evaluate {out}")  # fmt: skip
     return 0
 
 
@@ -571,7 +624,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"prosthetic-grasp {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=OneLineErrorParser)
-    for add in (_rollout_parser, _train_parser, _evaluate_parser, _experiment_parser, _figure_parser,
+    for add in (_rollout_parser, _train_parser, _evaluate_parser, _experiment_parser, _figure_parser, _distill_parser,
                 _export_parser, _demos_parser, _clean_parser, _solvable_parser, _doctor_parser):  # fmt: skip
         add(sub)
     return parser

@@ -9,6 +9,9 @@ of the run's observation set) and gets commands in [-1, 1].
     from prosthetic_grasp.runtime import GraspController
     controller = GraspController("policy.onnx")
     command = controller(measurement)        # float64 measurement (n_obs,) -> float32 command (n_act,)
+
+A palm-camera student (`prosthetic-grasp distill`, observation set O6) takes the sensed vector and the
+camera's raw uint8 image: `controller(sensed, image=image)` (or `controller({"image": ..., "sensed": ...})`).
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ from pathlib import Path
 import numpy as np
 
 INPUT_NAME: str = "measurement"
+IMAGE_INPUT: str = "image"  # a student's uint8 (batch, height, width, channels)
+SENSED_INPUT: str = "sensed"  # a student's float64 (batch, n_sensed)
 OUTPUT_NAME: str = "command"
 METADATA_KEY: str = "prosthetic_grasp"  # JSON: n_obs, n_act, obs_set, action_mode, source run
 
@@ -53,6 +58,11 @@ class GraspController:
         if raw is None:
             raise ValueError(f"{path}: not written by 'prosthetic-grasp export' (no {METADATA_KEY} metadata)")
         self.metadata: dict = json.loads(raw)
+        self.image_shape: tuple[int, ...] | None = None
+        if self.metadata.get("kind") == "student":
+            self.image_shape = tuple(self.metadata["image_shape"])
+            self.metadata["n_obs"] = self.metadata["n_sensed"]
+            self._image = np.empty((1, *self.image_shape), dtype=np.uint8)
         self.n_obs: int = int(self.metadata["n_obs"])
         self.n_act: int = int(self.metadata["n_act"])
         self.obs_set: str = self.metadata["obs_set"]
@@ -60,7 +70,9 @@ class GraspController:
         self._output = np.empty((1, self.n_act), dtype=np.float32)
         if backend == "onnxruntime":  # bound once to these arrays: a call copies nothing and allocates nothing
             self._binding = self._session.io_binding()
-            self._binding.bind_cpu_input(INPUT_NAME, self._input)
+            self._binding.bind_cpu_input(SENSED_INPUT if self.image_shape else INPUT_NAME, self._input)
+            if self.image_shape:
+                self._binding.bind_cpu_input(IMAGE_INPUT, self._image)
             self._binding.bind_output(OUTPUT_NAME, "cpu", 0, np.float32, list(self._output.shape),
                                       self._output.ctypes.data)  # fmt: skip
 
@@ -89,6 +101,8 @@ class GraspController:
         if raw is None:
             return None
         meta = json.loads(raw)
+        if meta.get("kind") == "student":
+            raise ValueError(f"{path}: a palm-camera student runs on backend='onnxruntime' only")
         w = {i.name: numpy_helper.to_array(i) for i in model.graph.initializer}
         self._mean, self._inv_std = w["obs_mean"].astype(np.float64), w["obs_inv_std"].astype(np.float64)
         self._clip = float(meta["obs_clip"])
@@ -106,8 +120,18 @@ class GraspController:
         out = h @ w_out[:, : self.n_act] + b_out[: self.n_act]
         return np.clip(np.tanh(out), -1.0, 1.0)
 
-    def __call__(self, measurement: np.ndarray) -> np.ndarray:
-        """The command (n_act,) in [-1, 1] for one measurement (n_obs,); ValueError on a wrong size or NaN."""
+    def __call__(self, measurement: np.ndarray | dict[str, np.ndarray], image: np.ndarray | None = None) -> np.ndarray:
+        """The command (n_act,) in [-1, 1] for one measurement (n_obs,) (a student: the sensed vector, and the
+        camera `image`, or both as O6's dict); ValueError on a wrong size or NaN."""
+        if isinstance(measurement, dict):
+            measurement, image = measurement["sensed"], measurement["image"]
+        if self.image_shape is not None:
+            if image is None or np.shape(image) != self.image_shape:
+                raise ValueError(f"a palm-camera student needs image= of shape {self.image_shape} (uint8), got "
+                                 f"{None if image is None else np.shape(image)}")  # fmt: skip
+            self._image[0] = image
+        elif image is not None:
+            raise ValueError(f"this controller runs a state policy (observation set {self.obs_set}): it takes no image")
         if np.shape(measurement) != (self.n_obs,):
             raise ValueError(
                 f"measurement must be a vector of {self.n_obs} values (observation set {self.obs_set}), "

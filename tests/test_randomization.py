@@ -139,7 +139,7 @@ def test_reach_options_need_the_model_transport():
     [
         ('{"object_mass": [-1, 1]}', "object_mass=(-1, 1) must lie within"),
         ('{"object_friction": [0.9, 0.2]}', "low 0.9 > high 0.2"),
-        ("stormy", "neither a preset (moderate) nor a JSON object"),
+        ("stormy", "neither a preset (moderate, camera) nor a JSON object"),
     ],
 )
 def test_train_refuses_a_bad_randomization_in_one_line(tmp_path, capsys, value, needle):

@@ -13,17 +13,28 @@ from gymnasium import spaces
 
 from prosthetic_grasp.env import hand_constants as hc
 from prosthetic_grasp.env.human_reaches import HumanReach
-from prosthetic_grasp.env.observations import ELEMENT_BOUNDS, ELEMENT_SIZES, OBS_SETS
+from prosthetic_grasp.env.observations import (
+    ELEMENT_BOUNDS,
+    ELEMENT_SIZES,
+    OBS_SETS,
+    PIXEL_OBS_SETS,
+    SENSED_BOUND,
+    SENSED_SIZE,
+)
 from prosthetic_grasp.env.options import EnvOptions
+from prosthetic_grasp.env.palm_camera import PalmCamera
 from prosthetic_grasp.env.randomization import (
+    APPEARANCE,
+    AppearanceDefaults,
     ObjectDefaults,
     PlacedObject,
     apply_actuator_strength,
+    apply_appearance,
     apply_object,
     option_streams,
 )
 from prosthetic_grasp.env.reach_replay import HumanReachTransport, yaw_quat
-from prosthetic_grasp.env.rendering import make_renderer
+from prosthetic_grasp.env.rendering import make_renderer, missing_backend
 from prosthetic_grasp.env.transport import (
     DELTA_FRACTION,
     MinimumJerkTransport,
@@ -40,6 +51,10 @@ RENDER_MODES: tuple[str, ...] = ("rgb_array",)
 
 PHYSICS_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 """MuJoCo's state that continues a simulation exactly (time, qpos, qvel, act, warm start, controls, mocap)."""
+
+
+Observation = np.ndarray | dict[str, np.ndarray]
+"""A state set's vector, or O6's {"image": ..., "sensed": ...}."""
 
 
 class PhysicsDivergenceError(RuntimeError):
@@ -66,7 +81,10 @@ class ProstheticGraspEnv(gym.Env):
     `Box(low, high, (n,))`, float64, with wide finite bounds and n set by `obs_set` (paper Table III):
     O0 52 (position 25, velocity 23, r_rel 3, |r_rel| 1), O1 49 (position, velocity, |r_rel,xy|),
     O2 26 (position, closure), O3 4 (r_rel, closure), O4 5 (r_rel, |r_rel|, closure),
-    O5 2 (closure, normalized distance). position = 11 hand
+    O5 2 (closure, normalized distance). O6 is a `Dict`: "image", the palm camera's uint8
+    (image_size, image_size, 3 | 1 | 4) for image_channels rgb | depth | rgbd, and "sensed" (32,), what the
+    hand itself measures: 11 joint angles, 11 joint velocities, the hand's linear and angular velocity and
+    the gravity direction in its own frame (an IMU), and closure; no object pose, no distance. position = 11 hand
     joint angles, hand position and quaternion, object position and quaternion; velocity = 11 joint
     velocities, hand linear and angular velocity, object linear and angular velocity; r_rel = object
     minus palm centre (m); closure h in [0, 1] is the largest normalized flexion of the proximal joints.
@@ -111,7 +129,7 @@ class ProstheticGraspEnv(gym.Env):
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": round(1.0 / hc.CONTROL_TIMESTEP)}
     action_space: spaces.Box
-    observation_space: spaces.Box
+    observation_space: spaces.Box | spaces.Dict
 
     def __init__(
         self,
@@ -128,7 +146,8 @@ class ProstheticGraspEnv(gym.Env):
         self.options = options = (options or EnvOptions()).replace(**settings)
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"unknown render_mode {render_mode!r}; choose one of {', '.join(RENDER_MODES)} or None")
-        self.obs_elements = OBS_SETS[options.obs_set]
+        self.pixels = options.obs_set in PIXEL_OBS_SETS
+        self.obs_elements = () if self.pixels else OBS_SETS[options.obs_set]
         self.render_mode = render_mode
         self.width, self.height = int(width), int(height)
         if self.width <= 0 or self.height <= 0:
@@ -160,14 +179,22 @@ class ProstheticGraspEnv(gym.Env):
 
         n_act = 1 if options.action_mode == "synergy" else len(hc.FINGERS)
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), dtype=np.float32)
-        self._layout: list[tuple[str, int, int]] = []
-        for element in self.obs_elements:
-            start = self._layout[-1][2] if self._layout else 0
-            self._layout.append((element, start, start + ELEMENT_SIZES[element]))
-        self._n_obs = self._layout[-1][2]
-        low = np.concatenate([np.full(ELEMENT_SIZES[e], ELEMENT_BOUNDS[e][0]) for e in self.obs_elements])
-        high = np.concatenate([np.full(ELEMENT_SIZES[e], ELEMENT_BOUNDS[e][1]) for e in self.obs_elements])
-        self.observation_space = spaces.Box(low, high, dtype=np.float64)
+        self._layouts: dict[str, list[tuple[str, int, int]]] = {}
+        self.palm_camera: PalmCamera | None = None
+        if self.pixels:
+            problem = missing_backend()
+            if problem:
+                raise ValueError(f"obs_set={options.obs_set} renders the palm camera: {problem}")
+            self.palm_camera = PalmCamera(self.model, hc.PALM_CAMERA, options.image_size, options.image_channels)
+            self.observation_space = spaces.Dict({
+                "image": spaces.Box(0, 255, self.palm_camera.shape, dtype=np.uint8),
+                "sensed": spaces.Box(-SENSED_BOUND, SENSED_BOUND, (SENSED_SIZE,), dtype=np.float64),
+            })  # fmt: skip
+        else:
+            self._layout = self._state_layout(options.obs_set)
+            low = np.concatenate([np.full(ELEMENT_SIZES[e], ELEMENT_BOUNDS[e][0]) for e in self.obs_elements])
+            high = np.concatenate([np.full(ELEMENT_SIZES[e], ELEMENT_BOUNDS[e][1]) for e in self.obs_elements])
+            self.observation_space = spaces.Box(low, high, dtype=np.float64)
 
         self.transport: Transport | None = None
         self._steps = 0
@@ -205,15 +232,19 @@ class ProstheticGraspEnv(gym.Env):
         self._hand_body = m.body(hc.HAND_BODY).id
         self._object_body = m.body(hc.OBJECT_BODY).id
         self._object_defaults = ObjectDefaults.read(m, self._object_geom, self._object_body)
+        self._materials = (m.material(hc.OBJECT_MATERIAL).id, m.material(hc.TABLE_MATERIAL).id)
+        self._palm_camera_id = m.camera(hc.PALM_CAMERA).id
+        self._appearance = AppearanceDefaults.read(m, *self._materials, self._palm_camera_id)
         self._act_gain = m.actuator_gainprm[self._act_slice, 0].copy()
         self._act_force = m.actuator_forcerange[self._act_slice].copy()
         self._n_substeps = hc.N_SUBSTEPS
+        self._appearance_changed = False
         self._watch_divergence()
         if not math.isclose(m.opt.timestep, hc.PHYSICS_TIMESTEP):
             raise RuntimeError(f"scene timestep {m.opt.timestep} differs from {hc.PHYSICS_TIMESTEP}")
 
     # ----------------------------------------------------------------------------------------------
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+    def step(self, action: np.ndarray) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
         """Apply one finger command for one control step (10 physics steps)."""
         if self.transport is None:
             raise RuntimeError("call reset() before step()")
@@ -284,6 +315,9 @@ class ProstheticGraspEnv(gym.Env):
         m = self.model
         placed = apply_object(m, self._object_geom, self._object_body, self._object_defaults, world)
         apply_actuator_strength(m, self._act_slice, self._act_gain, self._act_force, world["actuator_strength"])
+        if any(world[name] is not None for name in APPEARANCE) or self._appearance_changed:
+            apply_appearance(m, *self._materials, self._palm_camera_id, self._appearance, world)
+            self._appearance_changed = any(world[name] is not None for name in APPEARANCE)
         return placed
 
     def _make_transport(
@@ -386,15 +420,66 @@ class ProstheticGraspEnv(gym.Env):
         flex = (self.data.qpos[self._proximal_qadr] - self._proximal_open) * self._inv_proximal_span
         return max(flex.tolist())  # Python's max beats ndarray.max on five values
 
-    def _observe(self, lift: float) -> tuple[np.ndarray, dict[str, Any]]:
-        """The observation vector of the chosen set and the info dict, sharing one set of reads."""
-        d = self.data
+    def _state_layout(self, obs_set: str) -> list[tuple[str, int, int]]:
+        """(element, start, stop) of each element of state observation set `obs_set`, cached."""
+        if obs_set not in self._layouts:
+            layout: list[tuple[str, int, int]] = []
+            for element in OBS_SETS[obs_set]:
+                start = layout[-1][2] if layout else 0
+                layout.append((element, start, start + ELEMENT_SIZES[element]))
+            self._layouts[obs_set] = layout
+        return self._layouts[obs_set]
+
+    def state_observation(self, obs_set: str) -> np.ndarray:
+        """The noiseless observation vector of state set `obs_set` (O0-O5) now, whatever this environment's own
+        set: what a state-based teacher sees of the student's world (`prosthetic-grasp distill`)."""
+        if obs_set not in OBS_SETS:
+            raise ValueError(f"state_observation needs a state set ({', '.join(OBS_SETS)}), got {obs_set!r}")
+        r_rel = self._r_rel()
+        distance = math.hypot(float(r_rel[0]), float(r_rel[1]))
+        return self._state_vector(self._state_layout(obs_set), r_rel, distance, self.closure())
+
+    def sensed(self) -> np.ndarray:
+        """What the hand itself measures (O6's "sensed", observations.SENSED_SIZES): joint angles and
+        velocities, the hand's velocity, angular velocity and gravity in its own frame, closure."""
+        m, d = self.model, self.data
+        joints = hc.N_HAND_JOINTS
+        velocity = np.empty(6)  # angular then linear, in the hand's frame
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, self._hand_body, velocity, 1)
+        gravity = -d.xmat[self._hand_body][6:9]  # world -z in the hand's frame: minus the third row of R
+        return np.concatenate([d.qpos[self._pos_idx[:joints]], d.qvel[self._vel_idx[:joints]], velocity[3:],
+                               velocity[:3], gravity, [self.closure()]])  # fmt: skip
+
+    def _observe(self, lift: float) -> tuple[Observation, dict[str, Any]]:
+        """The observation of the chosen set and the info dict, sharing one set of reads."""
         r_rel = self._r_rel()
         rx, ry = float(r_rel[0]), float(r_rel[1])
         distance = math.hypot(rx, ry)
         closure = self.closure()
-        obs = np.empty(self._n_obs)
-        for element, start, stop in self._layout:
+        vector = self.sensed() if self.pixels else self._state_vector(self._layout, r_rel, distance, closure)
+        lifted = lift >= self.options.lift_threshold
+        info = {
+            "object_height": float(lift),
+            "closure": closure,
+            "distance": distance,
+            "normalized_distance": distance / self._initial_distance_xy,
+            "is_success": bool(self._episode_return > 0 and lifted),
+            "lifted": bool(lifted),
+            "episode_return": self._episode_return,
+            "time": self._steps * hc.CONTROL_TIMESTEP,
+        }
+        if self._sensed is not None:
+            vector = self._sense(vector, info, self._sensed)
+        if self.palm_camera is None:
+            return vector, info
+        image = self.palm_camera.capture(self.data, self.world["image_noise"], self._streams["image_noise"])
+        return {"image": image, "sensed": vector}, info
+
+    def _state_vector(self, layout: list[tuple[str, int, int]], r_rel: np.ndarray, distance: float, closure: float
+                      ) -> np.ndarray:  # fmt: skip
+        d = self.data
+        obs = np.empty(layout[-1][2])
+        for element, start, stop in layout:
             if element == "position":
                 obs[start:stop] = d.qpos[self._pos_idx]
             elif element == "velocity":
@@ -409,20 +494,7 @@ class ProstheticGraspEnv(gym.Env):
                 obs[start] = closure
             else:  # normalized_distance
                 obs[start] = distance / self._initial_distance_xy
-        lifted = lift >= self.options.lift_threshold
-        info = {
-            "object_height": float(lift),
-            "closure": closure,
-            "distance": distance,
-            "normalized_distance": distance / self._initial_distance_xy,
-            "is_success": bool(self._episode_return > 0 and lifted),
-            "lifted": bool(lifted),
-            "episode_return": self._episode_return,
-            "time": self._steps * hc.CONTROL_TIMESTEP,
-        }
-        if self._sensed is not None:
-            obs = self._sense(obs, info, self._sensed)
-        return obs, info
+        return obs
 
     def _sense(self, obs: np.ndarray, info: dict[str, Any], sensed: deque) -> np.ndarray:
         """Observation noise and delay, applied alike to the observation and the sensed info values."""
@@ -450,6 +522,13 @@ class ProstheticGraspEnv(gym.Env):
                     count += 1
         return count
 
+    def camera_image(self) -> np.ndarray:
+        """The palm camera's image now, as O6 gives it (noise aside), in any observation set."""
+        if self.palm_camera is None:
+            options = self.options
+            self.palm_camera = PalmCamera(self.model, hc.PALM_CAMERA, options.image_size, options.image_channels)
+        return self.palm_camera.capture(self.data)
+
     def render(self) -> np.ndarray | None:
         """An RGB frame (height, width, 3) from the scene camera, when render_mode='rgb_array'."""
         if self.render_mode is None:
@@ -461,10 +540,12 @@ class ProstheticGraspEnv(gym.Env):
         return self._renderer.render()
 
     def close(self) -> None:
-        """Release the renderer."""
+        """Release the renderers."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        if self.palm_camera is not None:
+            self.palm_camera.close()
 
     def __getstate__(self) -> dict[str, Any]:
         """What continues the episode exactly: the physics state, the transport, the generators, the sensed
@@ -481,11 +562,15 @@ class ProstheticGraspEnv(gym.Env):
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         physics = state.pop("_physics", None)
-        self.__dict__.update(state)
+        defaults: dict[str, Any] = {"pixels": False, "palm_camera": None, "_layouts": {}}  # (absent from 0.4 pickles)
+        self.__dict__.update({**defaults, **state})
         self.reaches = self.options.human_reaches()
         if physics is not None:  # (a pickle of prosthetic-grasp 0.3 and before holds the model and data)
             self.model = mujoco.MjModel.from_xml_path(str(hc.SCENE_XML))
             self.data = mujoco.MjData(self.model)
+            self._read_model_indices()
+            if self.palm_camera is not None:
+                self.palm_camera.model = self.model
             self._apply_world(self.world)
             mujoco.mj_setState(self.model, self.data, physics, PHYSICS_STATE)
             mujoco.mj_forward(self.model, self.data)

@@ -51,6 +51,9 @@ HAND_BODY: str = "hand"
 HAND_FREE_JOINT: str = "hand_free"
 HAND_MOCAP_BODY: str = "hand_mocap"
 PALM_SITE: str = "palm_centre"
+PALM_CAMERA: str = "palm"  # O6's camera: on the palm face, looking along the palm normal (grasp_scene.xml).
+OBJECT_MATERIAL: str = "object"
+TABLE_MATERIAL: str = "table"
 
 OBJECT_BODY: str = "object"
 OBJECT_GEOM: str = "object_geom"

@@ -1,4 +1,5 @@
-"""Observation elements (paper Table I) and the observation sets O0-O5 (paper Table III, SPEC 1)."""
+"""Observation elements (paper Table I), the observation sets O0-O5 (paper Table III, SPEC 1) and O6, the palm
+camera with what the hand itself senses (no object pose, no distance: what a prosthesis can measure)."""
 
 from __future__ import annotations
 
@@ -38,3 +39,29 @@ OBS_SETS: dict[str, tuple[str, ...]] = {
 def obs_set_size(name: str) -> int:
     """Length of the observation vector of set `name` (one of OBS_SETS)."""
     return sum(ELEMENT_SIZES[e] for e in OBS_SETS[name])
+
+
+SENSED_SIZES: dict[str, int] = {
+    "joint_position": 11,  # hand joint angles (rad), the order of hand_constants.HAND_JOINTS
+    "joint_velocity": 11,  # their velocities (rad/s)
+    "hand_velocity": 3,  # the hand's linear velocity in its own frame (m/s), as an IMU integrates it
+    "hand_angular_velocity": 3,  # the hand's angular velocity in its own frame (rad/s), a gyroscope's reading
+    "gravity": 3,  # the downward unit vector in the hand's frame, as an accelerometer senses it at rest
+    "closure": 1,  # h, from the joint angles alone
+}
+"""The hand's own measurements in O6's `sensed` vector, in this order."""
+
+SENSED_SIZE: int = sum(SENSED_SIZES.values())
+SENSED_BOUND: float = 1000.0
+"""Finite bound of every `sensed` element (rad/s and m/s; a state outside it has diverged)."""
+
+PIXEL_OBS_SETS: tuple[str, ...] = ("O6",)
+"""Observation sets with a camera image: a Gymnasium Dict {"image": uint8 (H, W, C), "sensed": float64}."""
+
+IMAGE_CHANNELS: dict[str, int] = {"rgb": 3, "depth": 1, "rgbd": 4}
+"""What O6's image holds (`image_channels`) and its channel count; depth is 0-255 over DEPTH_RANGE."""
+
+DEPTH_RANGE: float = 0.5  # (m) depth maps [0, 0.5] m to [0, 255]; farther reads 255.
+
+OBS_SET_NAMES: tuple[str, ...] = (*OBS_SETS, *PIXEL_OBS_SETS)
+"""Every observation set an environment accepts."""

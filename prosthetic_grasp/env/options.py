@@ -15,7 +15,7 @@ from functools import cache
 from typing import Any
 
 from prosthetic_grasp.env.human_reaches import HumanReach, ReachDataError, load_reaches, select_reaches
-from prosthetic_grasp.env.observations import OBS_SETS
+from prosthetic_grasp.env.observations import IMAGE_CHANNELS, OBS_SET_NAMES
 from prosthetic_grasp.env.randomization import DomainRandomization
 from prosthetic_grasp.env.reach_replay import DEFAULT_TIME_STRETCH
 
@@ -61,7 +61,10 @@ def option(
 class EnvOptions:
     """Every setting of the grasping world (the defaults are the paper's)."""
 
-    obs_set: str = option("O0", "observation set O0..O5 (paper Table III)", choices=tuple(OBS_SETS))
+    obs_set: str = option(
+        "O0", "observation set O0..O5 (paper Table III), or O6 (palm camera and the hand's own sensing)",
+        choices=OBS_SET_NAMES,
+    )  # fmt: skip
     action_mode: str = option("synergy", "synergy (one command, the paper) or fingers (five)", choices=ACTION_MODES)
     transport: str = option(
         "min_jerk", "how the human carries the hand: min_jerk (the paper's model) or human (recorded reaches)",
@@ -101,6 +104,11 @@ class EnvOptions:
     start_height: float = option(0.10, "palm centre's start height above the table", unit="m", bounds=(0.06, 1.0))
     grasp_height: tuple[float, float] = option(
         (0.08, 0.12), "grasp point's height above the table, drawn uniformly", unit="m", bounds=(0.07, 0.2)
+    )
+
+    image_size: int = option(64, "O6: the palm camera's image is this many pixels square", unit="px", bounds=(8, 512))
+    image_channels: str = option(
+        "rgb", "O6: what the palm camera gives: rgb, depth or rgbd (colour and depth)", choices=tuple(IMAGE_CHANNELS)
     )
 
     def __post_init__(self) -> None:
@@ -212,8 +220,10 @@ def _checked(f: dataclasses.Field, value: Any) -> Any:
         raise EnvOptionError(f"{name}={value!r} must be a number") from None
     if isinstance(value, bool) or not math.isfinite(number):
         raise EnvOptionError(f"{name}={value!r} must be a finite number")
+    if isinstance(default, int) and number != int(number):
+        raise EnvOptionError(f"{name}={value!r} must be a whole number{unit}")
     if meta["positive"] and number <= 0:
         raise EnvOptionError(f"{name}={value!r} must be a finite number > 0{unit}")
     if meta["bounds"] and not meta["bounds"][0] <= number <= meta["bounds"][1]:
         raise EnvOptionError(f"{name}={value!r} must be in [{meta['bounds'][0]:g}, {meta['bounds'][1]:g}]{unit}")
-    return number
+    return int(number) if isinstance(default, int) else number

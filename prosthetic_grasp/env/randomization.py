@@ -39,6 +39,12 @@ LIMITS: dict[str, tuple[float, float]] = {
     "obs_noise": (0.0, 1.0),  # std, in each element's units
     "obs_delay": (0, 10),  # control steps
     "actuator_strength": (0.1, 3.0),  # factor
+    "light_intensity": (0.2, 2.0),  # factor on the scene lights' diffuse colour
+    "object_color": (0.0, 1.0),  # each of red, green, blue
+    "table_color": (0.0, 1.0),  # factor on each channel of the table's checker texture
+    "image_noise": (0.0, 0.2),  # std, as a fraction of the pixel range
+    "camera_shift": (0.0, 0.01),  # m
+    "camera_tilt": (0.0, 0.2),  # rad
 }
 
 TREMOR_FREQUENCY: tuple[float, float] = (8.0, 12.0)  # (Hz) physiological tremor band.
@@ -60,9 +66,22 @@ PRESETS: dict[str, dict[str, Any]] = {
         "obs_delay": (0, 1),
         "actuator_strength": (0.7, 1.3),
     },
+    "camera": {
+        "light_intensity": (0.6, 1.4),
+        "object_color": (0.1, 0.9),
+        "table_color": (0.6, 1.0),
+        "image_noise": (0.0, 0.02),
+        "camera_shift": (0.0, 0.003),
+        "camera_tilt": (0.0, 0.05),
+    },
 }
-"""Named randomizations for training (`prosthetic-grasp train --randomization moderate`): the mildest level of
-every family of the robustness grid at once."""
+"""Named randomizations (`--randomization moderate`): `moderate`, the mildest level of every physical family of
+the robustness grid at once; `camera`, what a palm camera meets (light, colours, pixel noise, a camera mounted
+a little off), for O6 students (it changes nothing a state observation holds)."""
+
+APPEARANCE: tuple[str, ...] = ("light_intensity", "object_color", "table_color", "image_noise", "camera_shift",
+                               "camera_tilt")  # fmt: skip
+"""Options that change only what a camera sees, never the physics."""
 
 
 @dataclass(frozen=True)
@@ -94,6 +113,18 @@ class DomainRandomization:
     """control steps by which observations arrive late (whole numbers)"""
     actuator_strength: tuple[float, float] | None = None
     """factor on the finger actuators' gain and torque limit"""
+    light_intensity: tuple[float, float] | None = None
+    """factor on the diffuse colour of the scene's lights"""
+    object_color: tuple[float, float] | None = None
+    """the object's red, green and blue, each drawn from this range"""
+    table_color: tuple[float, float] | None = None
+    """factor on each channel of the table's checker texture, drawn per channel"""
+    image_noise: tuple[float, float] | None = None
+    """standard deviation of Gaussian noise on every pixel of the camera image (fraction of full scale)"""
+    camera_shift: tuple[float, float] | None = None
+    """the palm camera mounted this far off its place, in a random direction (m)"""
+    camera_tilt: tuple[float, float] | None = None
+    """the palm camera turned this far about a random axis (rad)"""
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -177,6 +208,12 @@ class DomainRandomization:
                     "phase": float(rng.uniform(0, 2 * math.pi)),
                     "direction": direction / np.linalg.norm(direction),
                 }
+            elif f.name in ("object_color", "table_color"):
+                out[f.name] = rngs[f.name].uniform(value[0], value[1], size=3).tolist()
+            elif f.name in ("camera_shift", "camera_tilt"):
+                rng = rngs[f.name]
+                axis = rng.normal(size=3)
+                out[f.name] = (float(rng.uniform(*value)) * axis / np.linalg.norm(axis)).tolist()
             else:
                 out[f.name] = float(rngs[f.name].uniform(*value))
         return out
@@ -300,3 +337,44 @@ def apply_actuator_strength(model: mujoco.MjModel, actuators: slice, gain: np.nd
     model.actuator_gainprm[actuators, 0] = gain * f
     model.actuator_biasprm[actuators, 2] = -gain * f
     model.actuator_forcerange[actuators] = force * f
+
+
+@dataclass(frozen=True)
+class AppearanceDefaults:
+    """What the camera families change, as the scene has it, read once."""
+
+    light_diffuse: np.ndarray
+    object_rgba: np.ndarray
+    table_rgba: np.ndarray
+    camera_pos: np.ndarray
+    camera_quat: np.ndarray
+
+    @classmethod
+    def read(cls, model: mujoco.MjModel, object_material: int, table_material: int, camera: int) -> AppearanceDefaults:
+        return cls(model.light_diffuse.copy(), model.mat_rgba[object_material].copy(),
+                   model.mat_rgba[table_material].copy(), model.cam_pos[camera].copy(),
+                   model.cam_quat[camera].copy())  # fmt: skip
+
+
+def apply_appearance(model: mujoco.MjModel, object_material: int, table_material: int, camera: int,
+                     defaults: AppearanceDefaults, sample: dict[str, Any]) -> None:  # fmt: skip
+    """Write the camera families of `sample` (lights, colours, the camera's mounting) into the model."""
+    light = sample["light_intensity"]
+    model.light_diffuse[:] = defaults.light_diffuse * (1.0 if light is None else light)
+    model.mat_rgba[object_material] = defaults.object_rgba
+    if sample["object_color"] is not None:
+        model.mat_rgba[object_material, :3] = sample["object_color"]
+    model.mat_rgba[table_material] = defaults.table_rgba
+    if sample["table_color"] is not None:
+        model.mat_rgba[table_material, :3] = defaults.table_rgba[:3] * np.asarray(sample["table_color"])
+    shift = sample["camera_shift"]
+    model.cam_pos[camera] = defaults.camera_pos + (0.0 if shift is None else np.asarray(shift))
+    quat = defaults.camera_quat.copy()
+    if sample["camera_tilt"] is not None:
+        turn = np.empty(4)
+        rotvec = np.asarray(sample["camera_tilt"], dtype=np.float64)
+        angle = float(np.linalg.norm(rotvec))
+        if angle > 0:
+            mujoco.mju_axisAngle2Quat(turn, rotvec / angle, angle)
+            mujoco.mju_mulQuat(quat, defaults.camera_quat, turn)
+    model.cam_quat[camera] = quat

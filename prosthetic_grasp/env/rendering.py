@@ -45,6 +45,14 @@ def choose_backend() -> str | None:
     return backend
 
 
+def missing_backend() -> str | None:
+    """Why nothing can render offscreen here (no display and no headless library), or None when something can."""
+    if choose_backend() is not None or has_display():
+        return None
+    return ("no OpenGL backend to render with: no display, and neither libEGL nor libOSMesa is installed; "
+            "install libegl1 libegl-mesa0 libgl1-mesa-dri (Debian/Ubuntu) or libosmesa6, or set MUJOCO_GL")  # fmt: skip
+
+
 def make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
     """A `mujoco.Renderer` on the chosen backend, even when MuJoCo was imported before it was chosen."""
     import mujoco

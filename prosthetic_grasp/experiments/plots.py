@@ -46,6 +46,20 @@ def learning_curve_png(rows: Sequence[dict[str, Any]], path: Path, title: str = 
     save_figure(fig, path)
 
 
+def distill_curve_png(rows: Sequence[dict[str, Any]], path: Path, title: str = "") -> None:
+    """A student's test success after each DAgger iteration, against its teacher's on the same episodes."""
+    frames = [r["frames"] / 1000 for r in rows]
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    ax.plot(frames, [100 * r["test_success"] for r in rows], marker="o", ms=3, label="student (palm camera, O6)")
+    ax.axhline(100 * rows[-1]["teacher_test_success"], color="grey", ls=":", lw=1, label="teacher (state)")
+    ax.set_xlabel("frames gathered (thousands)")
+    ax.set_ylabel("test success (%)")
+    ax.set_ylim(-2.5, 105)
+    ax.legend(loc="lower right", fontsize=8)
+    ax.set_title(title, fontsize=9)
+    save_figure(fig, path)
+
+
 def state_space_png(groups: dict[str, list], path: Path, title: str = "") -> None:
     """Closure h against normalized distance d for each episode (the paper's Fig. 3).
 

@@ -13,8 +13,8 @@ from tqdm import tqdm
 
 from prosthetic_grasp.experiments.atomic_files import atomic_path
 
-Policy = Callable[[np.ndarray, Mapping[str, Any]], np.ndarray]
-"""A policy maps (observation, info) to an action."""
+Policy = Callable[[Any, Mapping[str, Any]], np.ndarray]
+"""A policy maps (observation, info) to an action; the observation is a vector, or O6's dict of image and sensed."""
 
 
 @dataclass

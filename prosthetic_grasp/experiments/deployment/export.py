@@ -4,6 +4,9 @@ The exported graph maps a raw measurement to the test-time command: normalize wi
 mean and standard deviation, clip at the run's bound, take the policy's mean, squash by tanh, clip to
 [-1, 1]. It accepts one measurement (n_obs,) or a batch (batch, n_obs) in float64; normalization runs in
 float64 and the network in float32, exactly as `TrainedPolicy` does.
+
+A palm-camera student (`distill`) exports with two inputs, the raw uint8 image (batch, height, width,
+channels) and the sensed vector (batch, n_sensed) in float64; its image scaling and normalization are inside.
 """
 
 from __future__ import annotations
@@ -18,8 +21,8 @@ import torch
 from torch import nn
 
 from prosthetic_grasp.experiments.atomic_files import atomic_path, atomic_write_bytes
-from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy
-from prosthetic_grasp.runtime import INPUT_NAME, METADATA_KEY, OUTPUT_NAME
+from prosthetic_grasp.experiments.training.trained_policy import DistilledPolicy, RunPolicy, TrainedPolicy
+from prosthetic_grasp.runtime import IMAGE_INPUT, INPUT_NAME, METADATA_KEY, OUTPUT_NAME, SENSED_INPUT
 
 FORMATS: dict[str, str] = {"onnx": ".onnx", "torchscript": ".pt"}
 """Export format -> file suffix."""
@@ -53,7 +56,7 @@ def missing_requirement(fmt: str) -> str | None:
     return None
 
 
-def export_policy(policy: TrainedPolicy, fmt: str, out: str | Path, source: str = "") -> Path:
+def export_policy(policy: RunPolicy, fmt: str, out: str | Path, source: str = "") -> Path:
     """Write `policy` to `out` in `fmt` (atomically); returns the path. ValueError, before anything is
     written, for an unknown format, a missing package or a file name that does not suit the format."""
     problem = missing_requirement(fmt)
@@ -63,6 +66,8 @@ def export_policy(policy: TrainedPolicy, fmt: str, out: str | Path, source: str 
         raise ValueError(f"--out {str(out)!r} must end in {FORMATS[fmt]} for --format {fmt}")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
+    if isinstance(policy, DistilledPolicy):
+        return _export_student(policy, fmt, out, source)
     module = DeployablePolicy(policy).eval()
     cfg = policy.config
     env = policy.env_options
@@ -91,4 +96,39 @@ def export_policy(policy: TrainedPolicy, fmt: str, out: str | Path, source: str 
             scripted = torch.jit.script(module)
         with atomic_path(out) as tmp:
             scripted.save(str(tmp), _extra_files={"prosthetic_grasp.json": json.dumps(metadata)})
+    return out
+
+
+def _export_student(policy: DistilledPolicy, fmt: str, out: Path, source: str) -> Path:
+    """A palm-camera student: inputs image (uint8) and sensed (float64), output the command."""
+    module = policy.student.eval()
+    env = policy.env_options
+    metadata = {"kind": "student", "image_shape": list(policy.image_shape), "n_sensed": module.n_sensed,
+                "n_act": policy.n_act, "obs_set": env.obs_set, "image_channels": env.image_channels,
+                "action_mode": env.action_mode, "source": source, "seed": policy.config.get("seed")}  # fmt: skip
+    example = (torch.zeros(1, *policy.image_shape, dtype=torch.uint8),
+               torch.zeros(1, module.n_sensed, dtype=torch.float64))
+    if fmt == "onnx":
+        import onnx
+
+        buffer = io.BytesIO()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            torch.onnx.export(  # a BytesIO (the stubs say a path) keeps the file write atomic
+                module, example, buffer,  # type: ignore[arg-type]
+                input_names=[IMAGE_INPUT, SENSED_INPUT], output_names=[OUTPUT_NAME],
+                dynamic_axes={IMAGE_INPUT: {0: "batch"}, SENSED_INPUT: {0: "batch"}, OUTPUT_NAME: {0: "batch"}},
+                dynamo=False,
+            )  # fmt: skip
+        model = onnx.load_from_string(buffer.getvalue())
+        entry = model.metadata_props.add()
+        entry.key, entry.value = METADATA_KEY, json.dumps(metadata)
+        onnx.checker.check_model(model)
+        atomic_write_bytes(out, model.SerializeToString())
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            traced = torch.jit.trace(module, example)
+        with atomic_path(out) as tmp:
+            traced.save(str(tmp), _extra_files={"prosthetic_grasp.json": json.dumps(metadata)})
     return out

@@ -15,6 +15,7 @@ from typing import Any
 from tqdm import tqdm
 
 from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
+from prosthetic_grasp.env.observations import OBS_SETS
 from prosthetic_grasp.env.options import MIN_JERK_ONLY, EnvOptions
 from prosthetic_grasp.env.randomization import DomainRandomization
 from prosthetic_grasp.experiments.atomic_files import atomic_write_text
@@ -52,25 +53,41 @@ GRID: dict[str, list[tuple[str, dict[str, Any]]]] = {
                   ("120 ms", {"obs_delay": (6, 6)})],
     "actuator_strength": [("x0.7", {"actuator_strength": (0.7, 0.7)}), ("x0.5", {"actuator_strength": (0.5, 0.5)}),
                           ("x0.3", {"actuator_strength": (0.3, 0.3)})],
+    "lighting": [("x0.7-1.3", {"light_intensity": (0.7, 1.3)}), ("x0.5-1.5", {"light_intensity": (0.5, 1.5)}),
+                 ("x0.3-2", {"light_intensity": (0.3, 2.0)})],
+    "colours": [("mild", {"object_color": (0.3, 0.9), "table_color": (0.8, 1.0)}),
+                ("any object", {"object_color": (0.1, 0.9), "table_color": (0.6, 1.0)}),
+                ("any", {"object_color": (0.0, 1.0), "table_color": (0.3, 1.0)})],
+    "image_noise": [("sd 1 %", {"image_noise": (0.01, 0.01)}), ("sd 3 %", {"image_noise": (0.03, 0.03)}),
+                    ("sd 6 %", {"image_noise": (0.06, 0.06)})],
+    "camera_mount": [("1 mm, 0.02 rad", {"camera_shift": (0.001, 0.001), "camera_tilt": (0.02, 0.02)}),
+                     ("3 mm, 0.05 rad", {"camera_shift": (0.003, 0.003), "camera_tilt": (0.05, 0.05)}),
+                     ("6 mm, 0.1 rad", {"camera_shift": (0.006, 0.006), "camera_tilt": (0.1, 0.1)})],
 }  # fmt: skip
 """The perturbation families of `evaluate --robustness` and their levels, mild to severe."""
+
+CAMERA_FAMILIES = ("lighting", "colours", "image_noise", "camera_mount")
+"""Families that change only what a camera sees: in the grid of a palm-camera (O6) policy only."""
 
 ENV_ARGUMENTS = ("start_radius", "start_angle")  # levels that are environment arguments, not randomization
 
 
-def families_for(transport: str) -> list[str]:
-    """The families that apply to a transport (recorded reaches bring their own start, timing and offset)."""
+def families_for(transport: str, obs_set: str = "O0") -> list[str]:
+    """The families that apply to a transport (recorded reaches bring their own start, timing and offset) and
+    an observation set (the camera families need a camera)."""
     skip = {"start_distribution", *MIN_JERK_ONLY} if transport == "human" else set()
+    if obs_set in OBS_SETS:
+        skip |= set(CAMERA_FAMILIES)
     return [f for f in GRID if f not in skip]
 
 
-def check_families(names: Sequence[str], transport: str = "min_jerk") -> list[str]:
+def check_families(names: Sequence[str], transport: str = "min_jerk", obs_set: str = "O0") -> list[str]:
     """The named families, or ValueError naming an unknown one."""
-    allowed = families_for(transport)
+    allowed = families_for(transport, obs_set)
     for name in names:
         if name not in allowed:
-            raise ValueError(f"unknown perturbation family {name!r} for transport {transport}; "
-                             f"choose from {', '.join(allowed)}")  # fmt: skip
+            raise ValueError(f"unknown perturbation family {name!r} for transport {transport} and observation set "
+                             f"{obs_set}; choose from {', '.join(allowed)}")  # fmt: skip
     return list(names)
 
 
@@ -153,7 +170,7 @@ def robustness_grid(
         cells_dir: each finished cell is written here and taken from here when the same grid runs again, so
             an interrupted grid resumes; a cell of another grid (episodes, seed, options, policies) is redone.
     """
-    cells = grid_cells(list(families or families_for(env_options.transport)))
+    cells = grid_cells(list(families or families_for(env_options.transport, env_options.obs_set)))
     base = env_options.replace(randomization="")
     spec = json.loads(json.dumps({"episodes": episodes, "seed": seed, "options": base.as_dict(),
                                   "policies": sorted(policies)}))  # fmt: skip
@@ -197,7 +214,8 @@ def run_robustness(
     and robustness.png. `families` is comma-separated (None: all that apply to the transport). Finished cells
     are kept in RUN_DIR/robustness_cells/<policy_key>/, so the same grid started again resumes."""
     names = [f.strip() for f in (families or "").split(",") if f.strip()]
-    chosen = check_families(names, options.transport) if names else families_for(options.transport)
+    chosen = (check_families(names, options.transport, options.obs_set) if names
+              else families_for(options.transport, options.obs_set))  # fmt: skip
     ProstheticGraspEnv(options).close()  # a bad option fails here, before any episode
     policies: dict[str, Callable[[int], Policy]] = {"trained": SamePolicy(policy), "expert": expert_policy}
     cells_dir = run_dir / "robustness_cells" / policy_key

@@ -43,12 +43,14 @@ def segment_folder(run_dir: Path) -> Path:
     return run_dir / CHECKPOINT_DIR / SEGMENT_DIR
 
 
-def write_segment(run_dir: Path, buffer: str, start: int, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
-    """Write transitions `start`.. of a buffer as one segment (atomically); returns what a checkpoint keeps of
-    it: file, start, end, bytes and sha256."""
-    end = start + len(arrays["reward"])
+def write_segment(run_dir: Path, buffer: str, start: int, arrays: dict[str, np.ndarray],
+                  compress: bool = False) -> dict[str, Any]:  # fmt: skip
+    """Write samples `start`.. of a buffer (arrays of one length) as one segment, atomically, zip-compressed
+    with `compress`; returns what a checkpoint keeps of it: file, start, end, bytes and sha256."""
+    end = start + len(next(iter(arrays.values())))
     out = io.BytesIO()
-    np.savez(out, **arrays)  # type: ignore[arg-type]  # (the stubs read the names as its allow_pickle)
+    save = np.savez_compressed if compress else np.savez
+    save(out, **arrays)  # type: ignore[arg-type]  # (the stubs read the names as its allow_pickle)
     data = out.getvalue()
     path = segment_folder(run_dir) / f"{buffer}_{start:010d}_{end:010d}.npz"
     atomic_write_bytes(path, data)

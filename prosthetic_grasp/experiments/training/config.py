@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from prosthetic_grasp.env.observations import PIXEL_OBS_SETS
 from prosthetic_grasp.env.options import OPTION_NAMES, EnvOptionError, EnvOptions, option
 from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS
 from prosthetic_grasp.system_info import bf16_supported
@@ -184,6 +185,9 @@ def validate(c: TrainConfig) -> None:
         raise bad("preset", f"choose one of {', '.join(PRESETS)}")
     if c.expert not in EXPERT_PRESETS:
         raise bad("expert", f"choose one of {', '.join(EXPERT_PRESETS)}")
+    if c.env.obs_set in PIXEL_OBS_SETS:
+        raise ConfigError(f"obs_set={c.env.obs_set} (the palm camera) is learned by distillation: train a state "
+                          "policy (O0-O5), then 'prosthetic-grasp distill RUN_DIR --out DIR'")  # fmt: skip
     try:
         c.env.human_reaches()  # the recordings load and the selection is not empty
     except EnvOptionError as exc:

@@ -70,6 +70,46 @@ class TrainedPolicy:
             return self.policy.mean_action(x).squeeze(0).numpy()
 
 
+class DistilledPolicy:
+    """A palm-camera student written by `prosthetic-grasp distill`: O6 observation in, command out."""
+
+    def __init__(self, payload: dict[str, Any]) -> None:
+        from prosthetic_grasp.agent.student import StudentPolicy
+
+        self.config = payload["config"]
+        self.env_options = env_of(self.config)
+        arch = payload["arch"]
+        self.student = StudentPolicy(tuple(arch["image_shape"]), arch["n_sensed"], arch["n_act"])
+        self.student.load_state_dict(payload["student"])
+        self.student.eval()
+        self.n_act = int(arch["n_act"])
+        self.image_shape = tuple(arch["image_shape"])
+
+    def __call__(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any] | None = None) -> np.ndarray:
+        with torch.no_grad():
+            image = torch.as_tensor(np.asarray(obs["image"])).unsqueeze(0)
+            sensed = torch.as_tensor(np.asarray(obs["sensed"])).unsqueeze(0)
+            return self.student(image, sensed).squeeze(0).numpy()
+
+
+RunPolicy = TrainedPolicy | DistilledPolicy
+"""What a run directory's policy file holds: a state policy (train) or a camera student (distill)."""
+
+
+def load_policy_file(path: str | Path) -> RunPolicy:
+    """The policy in a policy file or checkpoint of `train`, or in a policy file of `distill`."""
+    path = Path(path)
+    if path.parent.name != "checkpoints":
+        try:
+            payload = torch.load(path, weights_only=False)
+        except Exception as exc:  # noqa: BLE001
+            raise CorruptCheckpointError(f"{path}: cannot be loaded ({type(exc).__name__})") from None
+        if isinstance(payload, dict) and payload.get("kind") == "student":
+            return DistilledPolicy(payload)
+        return TrainedPolicy(payload)
+    return TrainedPolicy.from_file(path)
+
+
 CHECKPOINT_CHOICES = "final (policy.pt, the default), best (best_policy.pt) or a checkpoint file"
 """What `--checkpoint` of evaluate, figure and export accepts."""
 
@@ -80,9 +120,9 @@ def run_policy_file(run_dir: str | Path, checkpoint: str = "final") -> Path:
     return {"final": run_dir / "policy.pt", "best": run_dir / "best_policy.pt"}.get(checkpoint, Path(checkpoint))
 
 
-def load_run_policy(run_dir: str | Path, checkpoint: str = "final") -> TrainedPolicy:
-    """The trained policy of a run; FileNotFoundError or CorruptCheckpointError in one line."""
+def load_run_policy(run_dir: str | Path, checkpoint: str = "final") -> RunPolicy:
+    """The trained or distilled policy of a run; FileNotFoundError or CorruptCheckpointError in one line."""
     path = run_policy_file(run_dir, checkpoint)
     if not path.is_file():
         raise FileNotFoundError(f"{path} does not exist; train first, or pass --checkpoint final|best|FILE")
-    return TrainedPolicy.from_file(path)
+    return load_policy_file(path)

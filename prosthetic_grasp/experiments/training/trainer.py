@@ -17,10 +17,11 @@ from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, cast
 
 import numpy as np
 import torch
+from gymnasium import spaces
 from tqdm import tqdm
 
 from prosthetic_grasp.agent.normalization import ObservationNormalizer
@@ -119,6 +120,7 @@ class Trainer:
 
         agent_env = make_env(c)
         expert_env = make_env(c)
+        assert isinstance(agent_env.observation_space, spaces.Box)  # a state set: validate() refuses O6
         n_obs, n_act = agent_env.observation_space.shape[0], agent_env.action_space.shape[0]
         self.agent = SAC(n_obs, n_act, sac_settings(c), seed=c.seed)
         self.expert = ScriptedExpert.preset(c.expert, n_actions=n_act)
@@ -188,7 +190,8 @@ class Trainer:
         self._step(stream, buffer, action)
 
     def _step(self, stream: _Stream, buffer: ReplayBuffer, action: np.ndarray) -> None:
-        next_obs, reward, terminated, truncated, info = stream.env.step(action)
+        observed, reward, terminated, truncated, info = stream.env.step(action)
+        next_obs = cast(np.ndarray, observed)  # a state set (validate() refuses O6)
         buffer.add(stream.obs, action, reward, next_obs, terminated)  # D' stores the action the expert executed
         self.normalizer.update(next_obs)
         stream.episode_return += reward
@@ -199,7 +202,8 @@ class Trainer:
                 self.recent_success.append(bool(info["is_success"]))
                 stream.expert_lead = self._draw_expert_lead()
             stream.episode_return = 0.0
-            next_obs, info = stream.env.reset()
+            observed, info = stream.env.reset()
+            next_obs = cast(np.ndarray, observed)
             self.normalizer.update(next_obs)
         stream.obs, stream.info = next_obs, info
 
