@@ -390,6 +390,8 @@ def _figure_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--episodes", type=_positive_int, default=10, help="state-space: episodes of each policy")
     p.add_argument("--seed", type=int, default=60_000_000, help="seed of the first episode")
     p.add_argument("--out", default=None, help="PNG to write (default RUN_DIR/fig2_frames.png or fig3_state_space.png)")
+    p.add_argument("--camera", default="overview", choices=("overview", "top", "palm"),
+                   help="frames: the camera that shows the grasp (palm: what the hand's own camera sees)")  # fmt: skip
     _add_env_flags(p, "the run's own")
     p.set_defaults(func=_cmd_figure)
 
@@ -404,7 +406,8 @@ def _cmd_figure(args: argparse.Namespace) -> int:
     _make_env(options).close()  # a bad option fails here, before any episode
     if args.kind == "frames":
         try:
-            out = grasp_frames_figure(policy, options, args.seed, Path(args.out or run_dir / "fig2_frames.png"))
+            out = grasp_frames_figure(policy, options, args.seed, Path(args.out or run_dir / "fig2_frames.png"),
+                                      camera=args.camera)  # fmt: skip
         except NoGraspError as exc:
             raise UsageError(str(exc)) from None
     else:

@@ -135,3 +135,24 @@ def test_stable_baselines3_multi_input_policy_runs_on_o6():
     obs, _ = env.reset(seed=0)
     action, _ = model.predict(obs, deterministic=True)
     assert action.shape == (1,)
+
+
+def test_camera_families_join_the_grid_of_a_camera_policy_only():
+    from prosthetic_grasp.env.randomization import DomainRandomization
+    from prosthetic_grasp.experiments.studies.robustness import CAMERA_FAMILIES, GRID, check_families, families_for
+
+    assert not set(CAMERA_FAMILIES) & set(families_for("min_jerk", "O0"))
+    assert set(CAMERA_FAMILIES) <= set(families_for("min_jerk", "O6"))
+    assert set(CAMERA_FAMILIES) <= set(families_for("human", "O6"))
+    with pytest.raises(ValueError, match="observation set O0"):
+        check_families(["lighting"], "min_jerk", "O0")
+    for family in CAMERA_FAMILIES:
+        for _, settings in GRID[family]:
+            assert set(DomainRandomization(**settings).enabled) <= set(APPEARANCE)
+
+
+def test_train_sends_o6_to_distill(tmp_path, capsys):
+    from prosthetic_grasp.cli import main
+
+    assert main(["train", "--obs-set", "O6", "--out", str(tmp_path / "run")]) == 2
+    assert "prosthetic-grasp distill" in capsys.readouterr().err

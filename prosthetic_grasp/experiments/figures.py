@@ -19,9 +19,10 @@ class NoGraspError(RuntimeError):
     """The policy succeeded in none of the episodes tried: there is no grasp to show."""
 
 
-def grasp_frames_figure(policy: Policy, options: EnvOptions, seed: int, out: Path) -> Path:
-    """Fig. 2: four frames of the first successful episode among seeds seed .. seed + 19 (only it rendered)."""
-    env = ProstheticGraspEnv(options, render_mode="rgb_array")
+def grasp_frames_figure(policy: Policy, options: EnvOptions, seed: int, out: Path, camera: str = "overview") -> Path:
+    """Fig. 2: four frames of the first successful episode among seeds seed .. seed + 19 (only it rendered),
+    seen by `camera` (a camera of the scene: overview, top, palm)."""
+    env = ProstheticGraspEnv(options, render_mode="rgb_array", camera=camera)
     try:
         grasp = find_grasp(env, policy, seeds=range(seed, seed + GRASP_TRIES))
     finally:

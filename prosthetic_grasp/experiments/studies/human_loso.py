@@ -20,7 +20,7 @@ import numpy as np
 from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.atomic_files import atomic_write_csv, atomic_write_text
-from prosthetic_grasp.experiments.rollout import OUTCOMES, run_episode
+from prosthetic_grasp.experiments.rollout import OUTCOMES, Policy, run_episode
 from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
 from prosthetic_grasp.experiments.studies.solvability import (
     FAMILY,
@@ -88,9 +88,17 @@ def test_held_out(run_dir: Path, trial: Trial, base: dict[str, Any]) -> float:
     from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
 
     config = trial_config(trial, base)
-    options = config.env.replace(subjects=trial.test_subjects)
-    seeds = _reach_seeds(config.env)
-    policy = load_run_policy(run_dir, "final")
+    rows = held_out_episodes(load_run_policy(run_dir, "final"), config.env, trial.test_subjects, trial.seed)
+    atomic_write_csv(run_dir / HELD_OUT_FILE, rows, HELD_OUT_FIELDS)
+    return float(np.mean([r["success"] for r in rows]))
+
+
+def held_out_episodes(policy: Policy, options: EnvOptions, subjects: str, seed: int = 0) -> list[dict[str, Any]]:
+    """One episode of `policy` on each reach of `subjects` (comma-separated) in the world of `options`, at the
+    reach's grasp-point seed (the seeds of `solvable`: the same episodes for every policy); rows of
+    HELD_OUT_FIELDS, `seed` recorded as the trial's."""
+    seeds = _reach_seeds(options)
+    options = options.replace(subjects=subjects)
     rows = []
     for reach in options.human_reaches():
         env = reach_env(options, reach.name)
@@ -100,10 +108,9 @@ def test_held_out(run_dir: Path, trial: Trial, base: dict[str, Any]) -> float:
         except PhysicsDivergenceError:
             success, outcome, total = False, "knocked over", 0.0
         env.close()
-        rows.append({"reach": reach.name, "subject": reach.subject, "seed": trial.seed, "success": int(success),
+        rows.append({"reach": reach.name, "subject": reach.subject, "seed": seed, "success": int(success),
                      "outcome": outcome, "return": round(total, 3)})  # fmt: skip
-    atomic_write_csv(run_dir / HELD_OUT_FILE, rows, HELD_OUT_FIELDS)
-    return float(np.mean([r["success"] for r in rows]))
+    return rows
 
 
 def oracle_dir(out: Path) -> Path:
