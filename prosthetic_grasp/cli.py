@@ -466,6 +466,7 @@ def _cmd_distill(args: argparse.Namespace) -> int:
     from prosthetic_grasp.env.options import EnvOptionError, EnvOptions
     from prosthetic_grasp.experiments.training.distill import DistillConfig, distill, student_options
     from prosthetic_grasp.experiments.training.trained_policy import run_policy_file
+    from prosthetic_grasp.experiments.training.trainer import RunInUseError
 
     teacher = _load_policy(args)
     try:
@@ -483,7 +484,7 @@ def _cmd_distill(args: argparse.Namespace) -> int:
     try:
         distiller, resumed = distill(run_policy_file(args.run_dir, args.checkpoint), options, config, out,
                                      progress=not args.no_progress)  # fmt: skip
-    except ValueError as exc:
+    except (ValueError, RunInUseError) as exc:
         raise UsageError(str(exc)) from None
     row = distiller.metrics[-1]
     print(f"{'continued' if resumed else 'distilled'} {out}: {row['iteration']} iterations, {row['frames']} frames, "

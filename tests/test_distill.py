@@ -186,3 +186,15 @@ def test_the_exported_student_runs_on_the_controller_as_in_python(teacher_dir, t
     image, sensed = torch.as_tensor(obs["image"])[None], torch.as_tensor(obs["sensed"])[None]
     with torch.no_grad():
         np.testing.assert_allclose(scripted(image, sensed).numpy()[0], student(obs, info), atol=1e-6)
+
+
+def test_a_distillation_in_use_is_refused(teacher_dir, tmp_path, capsys):
+    from prosthetic_grasp.experiments.training.trainer import lock_run_dir
+
+    out = tmp_path / "busy"
+    held = lock_run_dir(out, "pid 1 (distill)")
+    try:
+        assert main(["distill", str(teacher_dir), "--out", str(out), "--image-size", "32"]) == 2
+        assert "being trained by pid 1" in capsys.readouterr().err
+    finally:
+        held.close()

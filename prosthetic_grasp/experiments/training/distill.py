@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import io
 import json
+import os
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -29,7 +30,7 @@ from gymnasium import spaces
 from tqdm import tqdm
 
 from prosthetic_grasp.agent.student import MIN_IMAGE_SIZE, StudentPolicy, random_shift
-from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.atomic_files import atomic_write_bytes, atomic_write_csv, atomic_write_text
 from prosthetic_grasp.experiments.rollout import run_episode
@@ -41,13 +42,13 @@ from prosthetic_grasp.experiments.training.checkpoint import (
     write_segment,
 )
 from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy
+from prosthetic_grasp.experiments.training.trainer import lock_run_dir
 
 COLLECT_SEED_OFFSET = 30_000_000  # distillation episodes: seed + this + 1000 * iteration + episode
 TEST_SEED_OFFSET = 40_000_000  # the same test episodes after every iteration, none of them gathered
 KIND = "student"
 """`kind` of a distilled policy file."""
-METRIC_FIELDS = ("iteration", "frames", "dataset", "loss", "test_success", "test_return", "teacher_test_success",
-                 "wall_time_s")  # fmt: skip
+METRIC_FIELDS = ("iteration", "frames", "loss", "test_success", "test_return", "teacher_test_success", "wall_time_s")
 
 
 def _field(default: Any, help: str) -> Any:
@@ -148,7 +149,10 @@ class Distiller:
                 sensed.append(obs["sensed"])
                 actions.append(target)
                 action = target if iteration == 0 else self.act(obs)
-                obs, _, terminated, truncated, _ = self.env.step(action)
+                try:
+                    obs, _, terminated, truncated, _ = self.env.step(action)
+                except PhysicsDivergenceError:  # the states before it are sound; the episode cannot go on
+                    break
                 done = terminated or truncated
             self._bar.update(1)
         return {"image": np.stack(images), "sensed": np.stack(sensed).astype(np.float32),
@@ -182,10 +186,16 @@ class Distiller:
         """Success rate and mean return of `policy` on the fixed test episodes."""
         torch.set_num_threads(1)
         seed = self.config.seed + TEST_SEED_OFFSET
-        episodes = [run_episode(self.env, policy, seed + i) for i in range(self.config.test_episodes)]
-        if not episodes:
+        results = []
+        for i in range(self.config.test_episodes):
+            try:
+                episode = run_episode(self.env, policy, seed + i)
+                results.append((episode.success, episode.episode_return))
+            except PhysicsDivergenceError:  # a failure, as in the leave-one-subject-out tests
+                results.append((False, 0.0))
+        if not results:
             return float("nan"), float("nan")
-        return float(np.mean([e.success for e in episodes])), float(np.mean([e.episode_return for e in episodes]))
+        return float(np.mean([s for s, _ in results])), float(np.mean([r for _, r in results]))
 
     def teacher_on_state(self, obs: Any, info: Mapping[str, Any]) -> np.ndarray:
         return self.label()
@@ -208,12 +218,14 @@ class Distiller:
                 self.segments.append(write_segment(self.run_dir, "dagger", start, batch, compress=True))
                 for key in self.data:
                     self.data[key].append(batch[key])
+                self._bar.set_description_str(f"{self.run_dir.name} (updating, then testing)")
                 loss = self.train()
                 success, ret = self.test(self.act)
+                self._bar.set_description_str(self.run_dir.name)
                 self.iteration += 1
                 self.wall_time = time.perf_counter() - started
-                row = {"iteration": self.iteration, "frames": start + len(batch["action"]),
-                       "dataset": start + len(batch["action"]), "loss": loss, "test_success": success,
+                row = {"iteration": self.iteration, "frames": start + len(batch["action"]), "loss": loss,
+                       "test_success": success,
                        "test_return": ret, "teacher_test_success": self.teacher_test_success,
                        "wall_time_s": round(self.wall_time, 2)}  # fmt: skip
                 self.metrics.append(row)
@@ -278,7 +290,11 @@ def distill(teacher_file: Path, options: EnvOptions, config: DistillConfig, run_
     """Distill (or continue distilling) into `run_dir`; returns the distiller and whether it resumed."""
     teacher = TrainedPolicy.from_file(teacher_file)
     distiller = Distiller(teacher, teacher_file, options, config, run_dir)
-    resumed = distiller.resume()
-    distiller.run(progress)
-    prune_checkpoints(run_dir, 1)
+    lock = lock_run_dir(Path(run_dir), f"pid {os.getpid()} (distill)")  # RunInUseError while another holds it
+    try:
+        resumed = distiller.resume()
+        distiller.run(progress)
+        prune_checkpoints(run_dir, 1)
+    finally:
+        lock.close()
     return distiller, resumed
