@@ -218,9 +218,12 @@ def _add_run_flags(p: argparse.ArgumentParser) -> None:
 
 def _load_policy(args: argparse.Namespace) -> RunPolicy:
     """The run's policy that --checkpoint names; a missing or damaged file is a usage error."""
+    import torch
+
     from prosthetic_grasp.experiments.training.checkpoint import CorruptCheckpointError
     from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
 
+    torch.set_num_threads(1)  # the commands that load a run act on one observation at a time: more threads only wait
     try:
         return load_run_policy(args.run_dir, args.checkpoint)
     except (FileNotFoundError, CorruptCheckpointError) as exc:
