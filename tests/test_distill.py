@@ -198,3 +198,11 @@ def test_a_distillation_in_use_is_refused(teacher_dir, tmp_path, capsys):
         assert "being trained by pid 1" in capsys.readouterr().err
     finally:
         held.close()
+
+
+def test_clean_shrinks_a_finished_distillation(teacher_dir, tmp_path, capsys):
+    out = tmp_path / "student"
+    _distiller(teacher_dir, out).run(progress=False)
+    assert (out / "checkpoints").is_dir()
+    assert main(["clean", str(out), "--keep", "policies", "--json"]) == 0
+    assert not (out / "checkpoints").exists() and (out / "policy.pt").is_file()

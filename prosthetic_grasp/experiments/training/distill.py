@@ -232,7 +232,7 @@ class Distiller:
                 self._bar.set_postfix(loss=f"{loss:.4f}", success=f"{success:.0%}",
                                       teacher=f"{self.teacher_test_success:.0%}")  # fmt: skip
                 self._records(row)
-                save_checkpoint(self.run_dir, self.state_dict(), self.iteration, keep=1)
+                save_checkpoint(self.run_dir, self.state_dict(), row["frames"], keep=1)
             self.save_policy(self.run_dir / "policy.pt")
         finally:
             self._bar.close()
@@ -252,8 +252,9 @@ class Distiller:
         s = self.student
         arch = {"image_shape": list(s.image_shape), "n_sensed": s.n_sensed,
                 "n_act": self.env.action_space.shape[0]}  # fmt: skip
+        frames = self.metrics[-1]["frames"] if self.metrics else 0
         return {"kind": KIND, "student": s.state_dict(), "arch": arch, "config": self.record,
-                "iteration": self.iteration, "versions": package_versions()}  # fmt: skip
+                "iteration": self.iteration, "frames": frames, "versions": package_versions()}  # fmt: skip
 
     def save_policy(self, path: Path) -> None:
         buf = io.BytesIO()
