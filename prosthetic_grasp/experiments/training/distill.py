@@ -232,7 +232,7 @@ class Distiller:
                 self._bar.set_postfix(loss=f"{loss:.4f}", success=f"{success:.0%}",
                                       teacher=f"{self.teacher_test_success:.0%}")  # fmt: skip
                 self._records(row)
-                save_checkpoint(self.run_dir, self.state_dict(), row["frames"], keep=1)
+                save_checkpoint(self.run_dir, self.state_dict(), int(row["frames"]), keep=1)
             self.save_policy(self.run_dir / "policy.pt")
         finally:
             self._bar.close()
