@@ -81,7 +81,7 @@ def test_state_sets_read_as_before():
 def test_camera_randomization_changes_the_image_not_the_physics():
     plain = ProstheticGraspEnv(obs_set="O6")
     varied = ProstheticGraspEnv(obs_set="O6", randomization="camera")
-    assert set(PRESETS["camera"]) == set(APPEARANCE)
+    assert set(PRESETS["camera"]) <= set(APPEARANCE)
     images = []
     for env in (plain, varied):
         obs, _ = env.reset(seed=7)
@@ -90,12 +90,17 @@ def test_camera_randomization_changes_the_image_not_the_physics():
         images.append(obs["image"].astype(int))
     np.testing.assert_array_equal(plain.data.qpos, varied.data.qpos)
     assert np.abs(images[0] - images[1]).mean() > 2
+    patterned = ProstheticGraspEnv(obs_set="O6", randomization={"table_pattern": [2.0, 2.0]})
+    obs, _ = patterned.reset(seed=7)
+    plain_obs, _ = plain.reset(seed=7)
+    assert not np.array_equal(obs["image"], plain_obs["image"])  # the table's squares look larger
     # A later reset without camera draws gives the scene its own look back.
-    tinted = ProstheticGraspEnv(obs_set="O6", randomization={"object_color": [0.0, 0.1]})
+    tinted = ProstheticGraspEnv(obs_set="O6", randomization={"object_color": [0.0, 0.1], "table_pattern": [3, 5]})
     tinted.reset(seed=1)
     tinted.randomization = ProstheticGraspEnv().randomization
     tinted.reset(seed=1)
     np.testing.assert_array_equal(tinted.model.mat_rgba, plain.model.mat_rgba)
+    np.testing.assert_array_equal(tinted.model.mat_texrepeat, plain.model.mat_texrepeat)
 
 
 def test_o6_episode_continues_exactly_after_pickling():

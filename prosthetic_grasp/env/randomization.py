@@ -45,6 +45,7 @@ LIMITS: dict[str, tuple[float, float]] = {
     "image_noise": (0.0, 0.2),  # std, as a fraction of the pixel range
     "camera_shift": (0.0, 0.01),  # m
     "camera_tilt": (0.0, 0.2),  # rad
+    "table_pattern": (1.0, 32.0),  # repeats of the checker texture across the table
 }
 
 TREMOR_FREQUENCY: tuple[float, float] = (8.0, 12.0)  # (Hz) physiological tremor band.
@@ -80,7 +81,7 @@ the robustness grid at once; `camera`, what a palm camera meets (light, colours,
 a little off), for O6 students (it changes nothing a state observation holds)."""
 
 APPEARANCE: tuple[str, ...] = ("light_intensity", "object_color", "table_color", "image_noise", "camera_shift",
-                               "camera_tilt")  # fmt: skip
+                               "camera_tilt", "table_pattern")  # fmt: skip
 """Options that change only what a camera sees, never the physics."""
 
 
@@ -125,6 +126,8 @@ class DomainRandomization:
     """the palm camera mounted this far off its place, in a random direction (m)"""
     camera_tilt: tuple[float, float] | None = None
     """the palm camera turned this far about a random axis (rad)"""
+    table_pattern: tuple[float, float] | None = None
+    """repeats of the table's checker texture across the table (the scene's 8): the size of its squares"""
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -346,14 +349,15 @@ class AppearanceDefaults:
     light_diffuse: np.ndarray
     object_rgba: np.ndarray
     table_rgba: np.ndarray
+    table_texrepeat: np.ndarray
     camera_pos: np.ndarray
     camera_quat: np.ndarray
 
     @classmethod
     def read(cls, model: mujoco.MjModel, object_material: int, table_material: int, camera: int) -> AppearanceDefaults:
         return cls(model.light_diffuse.copy(), model.mat_rgba[object_material].copy(),
-                   model.mat_rgba[table_material].copy(), model.cam_pos[camera].copy(),
-                   model.cam_quat[camera].copy())  # fmt: skip
+                   model.mat_rgba[table_material].copy(), model.mat_texrepeat[table_material].copy(),
+                   model.cam_pos[camera].copy(), model.cam_quat[camera].copy())  # fmt: skip
 
 
 def apply_appearance(model: mujoco.MjModel, object_material: int, table_material: int, camera: int,
@@ -367,6 +371,8 @@ def apply_appearance(model: mujoco.MjModel, object_material: int, table_material
     model.mat_rgba[table_material] = defaults.table_rgba
     if sample["table_color"] is not None:
         model.mat_rgba[table_material, :3] = defaults.table_rgba[:3] * np.asarray(sample["table_color"])
+    pattern = sample["table_pattern"]
+    model.mat_texrepeat[table_material] = defaults.table_texrepeat if pattern is None else (pattern, pattern)
     shift = sample["camera_shift"]
     model.cam_pos[camera] = defaults.camera_pos + (0.0 if shift is None else np.asarray(shift))
     quat = defaults.camera_quat.copy()

@@ -63,10 +63,12 @@ GRID: dict[str, list[tuple[str, dict[str, Any]]]] = {
     "camera_mount": [("1 mm, 0.02 rad", {"camera_shift": (0.001, 0.001), "camera_tilt": (0.02, 0.02)}),
                      ("3 mm, 0.05 rad", {"camera_shift": (0.003, 0.003), "camera_tilt": (0.05, 0.05)}),
                      ("6 mm, 0.1 rad", {"camera_shift": (0.006, 0.006), "camera_tilt": (0.1, 0.1)})],
+    "table_pattern": [("x0.75-1.5", {"table_pattern": (6.0, 12.0)}), ("x0.5-2", {"table_pattern": (4.0, 16.0)}),
+                      ("x0.25-4", {"table_pattern": (2.0, 32.0)})],
 }  # fmt: skip
 """The perturbation families of `evaluate --robustness` and their levels, mild to severe."""
 
-CAMERA_FAMILIES = ("lighting", "colours", "image_noise", "camera_mount")
+CAMERA_FAMILIES = ("lighting", "colours", "image_noise", "camera_mount", "table_pattern")
 """Families that change only what a camera sees: in the grid of a palm-camera (O6) policy only."""
 
 ENV_ARGUMENTS = ("start_radius", "start_angle")  # levels that are environment arguments, not randomization
