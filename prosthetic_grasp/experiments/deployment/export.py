@@ -74,29 +74,8 @@ def export_policy(policy: RunPolicy, fmt: str, out: str | Path, source: str = ""
     metadata = {"n_obs": policy.n_obs, "n_act": policy.n_act, "obs_set": env.obs_set, "obs_clip": module.obs_clip,
                 "layers": cfg["layers"], "action_mode": env.action_mode, "source": source,
                 "seed": cfg.get("seed")}  # fmt: skip
-    example = torch.zeros(1, policy.n_obs, dtype=torch.float64)
-    if fmt == "onnx":
-        import onnx
-
-        buffer = io.BytesIO()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # the TorchScript-based exporter's deprecation notice
-            torch.onnx.export(  # a BytesIO (the stubs say a path) keeps the file write atomic
-                module, (example,), buffer, input_names=[INPUT_NAME], output_names=[OUTPUT_NAME],  # type: ignore[arg-type]
-                dynamic_axes={INPUT_NAME: {0: "batch"}, OUTPUT_NAME: {0: "batch"}}, dynamo=False,
-            )  # fmt: skip
-        model = onnx.load_from_string(buffer.getvalue())
-        entry = model.metadata_props.add()
-        entry.key, entry.value = METADATA_KEY, json.dumps(metadata)
-        onnx.checker.check_model(model)
-        atomic_write_bytes(out, model.SerializeToString())
-    else:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", DeprecationWarning)  # TorchScript is deprecated in PyTorch 2.10+
-            scripted = torch.jit.script(module)
-        with atomic_path(out) as tmp:
-            scripted.save(str(tmp), _extra_files={"prosthetic_grasp.json": json.dumps(metadata)})
-    return out
+    return _write(module, {INPUT_NAME: torch.zeros(1, policy.n_obs, dtype=torch.float64)}, metadata, fmt, out,
+                  script=True)
 
 
 def _export_student(policy: DistilledPolicy, fmt: str, out: Path, source: str) -> Path:
@@ -106,19 +85,26 @@ def _export_student(policy: DistilledPolicy, fmt: str, out: Path, source: str) -
     metadata = {"kind": "student", "image_shape": list(policy.image_shape), "n_sensed": module.n_sensed,
                 "n_act": policy.n_act, "obs_set": env.obs_set, "image_channels": env.image_channels,
                 "action_mode": env.action_mode, "source": source, "seed": policy.config.get("seed")}  # fmt: skip
-    example = (torch.zeros(1, *policy.image_shape, dtype=torch.uint8),
-               torch.zeros(1, module.n_sensed, dtype=torch.float64))
+    inputs = {IMAGE_INPUT: torch.zeros(1, *policy.image_shape, dtype=torch.uint8),
+              SENSED_INPUT: torch.zeros(1, module.n_sensed, dtype=torch.float64)}
+    return _write(module, inputs, metadata, fmt, out, script=False)
+
+
+def _write(module: nn.Module, inputs: dict[str, torch.Tensor], metadata: dict, fmt: str, out: Path,
+           script: bool) -> Path:  # fmt: skip
+    """`module` as ONNX (inputs named as in `inputs`, any batch size) or TorchScript (scripted, or traced on
+    `inputs` when `script` is False), with `metadata` inside, written atomically."""
+    example = tuple(inputs.values())
     if fmt == "onnx":
         import onnx
 
         buffer = io.BytesIO()
+        axes = {name: {0: "batch"} for name in (*inputs, OUTPUT_NAME)}
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
+            warnings.simplefilter("ignore")  # the TorchScript-based exporter's deprecation notice
             torch.onnx.export(  # a BytesIO (the stubs say a path) keeps the file write atomic
                 module, example, buffer,  # type: ignore[arg-type]
-                input_names=[IMAGE_INPUT, SENSED_INPUT], output_names=[OUTPUT_NAME],
-                dynamic_axes={IMAGE_INPUT: {0: "batch"}, SENSED_INPUT: {0: "batch"}, OUTPUT_NAME: {0: "batch"}},
-                dynamo=False,
+                input_names=list(inputs), output_names=[OUTPUT_NAME], dynamic_axes=axes, dynamo=False,
             )  # fmt: skip
         model = onnx.load_from_string(buffer.getvalue())
         entry = model.metadata_props.add()
@@ -127,8 +113,8 @@ def _export_student(policy: DistilledPolicy, fmt: str, out: Path, source: str) -
         atomic_write_bytes(out, model.SerializeToString())
     else:
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            traced = torch.jit.trace(module, example)
+            warnings.simplefilter("ignore")  # TorchScript is deprecated in PyTorch 2.10+
+            saved = torch.jit.script(module) if script else torch.jit.trace(module, example)
         with atomic_path(out) as tmp:
-            traced.save(str(tmp), _extra_files={"prosthetic_grasp.json": json.dumps(metadata)})
+            saved.save(str(tmp), _extra_files={"prosthetic_grasp.json": json.dumps(metadata)})
     return out
