@@ -315,9 +315,10 @@ class ProstheticGraspEnv(gym.Env):
         m = self.model
         placed = apply_object(m, self._object_geom, self._object_body, self._object_defaults, world)
         apply_actuator_strength(m, self._act_slice, self._act_gain, self._act_force, world["actuator_strength"])
-        if any(world[name] is not None for name in APPEARANCE) or self._appearance_changed:
+        varied = any(world[name] is not None for name in APPEARANCE)
+        if varied or self._appearance_changed:  # (restored once after a varied episode, then left alone)
             apply_appearance(m, *self._materials, self._palm_camera_id, self._appearance, world)
-            self._appearance_changed = any(world[name] is not None for name in APPEARANCE)
+            self._appearance_changed = varied
         return placed
 
     def _make_transport(
@@ -439,16 +440,17 @@ class ProstheticGraspEnv(gym.Env):
         distance = math.hypot(float(r_rel[0]), float(r_rel[1]))
         return self._state_vector(self._state_layout(obs_set), r_rel, distance, self.closure())
 
-    def sensed(self) -> np.ndarray:
+    def sensed(self, closure: float | None = None) -> np.ndarray:
         """What the hand itself measures (O6's "sensed", observations.SENSED_SIZES): joint angles and
-        velocities, the hand's velocity, angular velocity and gravity in its own frame, closure."""
+        velocities, the hand's velocity, angular velocity and gravity in its own frame, closure (`closure`
+        when the caller has read it already)."""
         m, d = self.model, self.data
         joints = hc.N_HAND_JOINTS
         velocity = np.empty(6)  # angular then linear, in the hand's frame
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, self._hand_body, velocity, 1)
         gravity = -d.xmat[self._hand_body][6:9]  # world -z in the hand's frame: minus the third row of R
         return np.concatenate([d.qpos[self._pos_idx[:joints]], d.qvel[self._vel_idx[:joints]], velocity[3:],
-                               velocity[:3], gravity, [self.closure()]])  # fmt: skip
+                               velocity[:3], gravity, [self.closure() if closure is None else closure]])  # fmt: skip
 
     def _observe(self, lift: float) -> tuple[Observation, dict[str, Any]]:
         """The observation of the chosen set and the info dict, sharing one set of reads."""
@@ -456,7 +458,7 @@ class ProstheticGraspEnv(gym.Env):
         rx, ry = float(r_rel[0]), float(r_rel[1])
         distance = math.hypot(rx, ry)
         closure = self.closure()
-        vector = self.sensed() if self.pixels else self._state_vector(self._layout, r_rel, distance, closure)
+        vector = self.sensed(closure) if self.pixels else self._state_vector(self._layout, r_rel, distance, closure)
         lifted = lift >= self.options.lift_threshold
         info = {
             "object_height": float(lift),
@@ -521,13 +523,6 @@ class ProstheticGraspEnv(gym.Env):
                 if m.body_rootid[m.geom_bodyid[other]] == self._hand_body:
                     count += 1
         return count
-
-    def camera_image(self) -> np.ndarray:
-        """The palm camera's image now, as O6 gives it (noise aside), in any observation set."""
-        if self.palm_camera is None:
-            options = self.options
-            self.palm_camera = PalmCamera(self.model, hc.PALM_CAMERA, options.image_size, options.image_channels)
-        return self.palm_camera.capture(self.data)
 
     def render(self) -> np.ndarray | None:
         """An RGB frame (height, width, 3) from the scene camera, when render_mode='rgb_array'."""
