@@ -22,6 +22,10 @@ if TYPE_CHECKING:
     from prosthetic_grasp.experiments.training.trained_policy import RunPolicy
 
 
+SCENE_CAMERAS: tuple[str, ...] = ("overview", "top", "palm")
+"""The cameras of the scene that videos and frames can be seen through (`--camera`)."""
+
+
 class UsageError(Exception):
     """A mistake in what the user asked for: reported in one line, exit code 2."""
 
@@ -84,7 +88,7 @@ def _add_file_flags(p: argparse.ArgumentParser, frames: bool) -> None:
     p.add_argument("--video-episodes", type=_positive_int, default=3, help="episodes in the video")
     if frames:
         p.add_argument("--frames", default=None, help="write four frames of a successful grasp to this .png")
-    p.add_argument("--camera", default="overview", choices=("overview", "top", "palm"),
+    p.add_argument("--camera", default="overview", choices=SCENE_CAMERAS,
                    help="the camera of the video and frames: the scene's overview, from above, or the one in the "
                    "palm (75 degrees field of view, looking along the palm normal)")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
@@ -393,7 +397,7 @@ def _figure_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--episodes", type=_positive_int, default=10, help="state-space: episodes of each policy")
     p.add_argument("--seed", type=int, default=60_000_000, help="seed of the first episode")
     p.add_argument("--out", default=None, help="PNG to write (default RUN_DIR/fig2_frames.png or fig3_state_space.png)")
-    p.add_argument("--camera", default="overview", choices=("overview", "top", "palm"),
+    p.add_argument("--camera", default="overview", choices=SCENE_CAMERAS,
                    help="frames: the camera that shows the grasp (palm: what the hand's own camera sees)")  # fmt: skip
     _add_env_flags(p, "the run's own")
     p.set_defaults(func=_cmd_figure)
@@ -468,24 +472,25 @@ def _distill_parser(sub: argparse._SubParsersAction) -> None:
 def _cmd_distill(args: argparse.Namespace) -> int:
     from prosthetic_grasp.env.options import EnvOptionError, EnvOptions
     from prosthetic_grasp.experiments.training.distill import DistillConfig, distill, student_options
-    from prosthetic_grasp.experiments.training.trained_policy import run_policy_file
+    from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy, run_policy_file
     from prosthetic_grasp.experiments.training.trainer import RunInUseError
 
     teacher = _load_policy(args)
     try:
         config = DistillConfig(**given_values(args, DistillConfig))
         config.check()
-        options = student_options(teacher, given_values(args, EnvOptions))  # type: ignore[arg-type]
+        options = student_options(teacher, given_values(args, EnvOptions))
     except EnvOptionError as exc:
         raise UsageError(_flag_message(exc)) from None
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    assert isinstance(teacher, TrainedPolicy)  # student_options refuses a camera student as teacher
     _make_env(options).close()  # a bad option or no OpenGL fails here, before any episode
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {str(out)!r} is a file; choose a directory")
     try:
-        distiller, resumed = distill(run_policy_file(args.run_dir, args.checkpoint), options, config, out,
+        distiller, resumed = distill(teacher, run_policy_file(args.run_dir, args.checkpoint), options, config, out,
                                      progress=not args.no_progress)  # fmt: skip
     except (ValueError, RunInUseError) as exc:
         raise UsageError(str(exc)) from None

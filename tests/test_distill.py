@@ -50,7 +50,7 @@ def _distiller(teacher_dir, out, config=TINY):
 def test_a_distillation_is_a_run_directory_that_evaluate_reads(teacher_dir, tmp_path, capsys):
     out = tmp_path / "student"
     teacher = TrainedPolicy.from_file(teacher_dir / "policy.pt")
-    distiller, resumed = distill(teacher_dir / "policy.pt", student_options(teacher, SMALL_IMAGE), TINY, out,
+    distiller, resumed = distill(teacher, teacher_dir / "policy.pt", student_options(teacher, SMALL_IMAGE), TINY, out,
                                  progress=False)  # fmt: skip
     assert not resumed
     for name in ("policy.pt", "best_policy.pt", "metrics.csv", "learning_curve.png", "config.json"):

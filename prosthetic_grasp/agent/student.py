@@ -7,6 +7,9 @@ inside the module (buffers), so the same module runs in training, evaluation and
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
+import numpy as np
 import torch
 from torch import nn
 
@@ -65,6 +68,13 @@ class StudentPolicy(nn.Module):
         x = image.permute(0, 3, 1, 2).float() / 255.0 - 0.5
         z = ((sensed.float() - self.sensed_mean) * self.sensed_inv_std).clamp(-10.0, 10.0)
         return torch.tanh(self.head(torch.cat([self.encoder(x), z], dim=-1)))
+
+    def act(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
+        """The command (n_act,) for one O6 observation {"image": uint8 (H, W, C), "sensed": (n_sensed,)}."""
+        with torch.no_grad():
+            image = torch.as_tensor(np.asarray(obs["image"])).unsqueeze(0)
+            sensed = torch.as_tensor(np.asarray(obs["sensed"])).unsqueeze(0)
+            return self(image, sensed).squeeze(0).numpy()
 
 
 def random_shift(image: torch.Tensor, generator: torch.Generator | None = None, pad: int = PAD) -> torch.Tensor:

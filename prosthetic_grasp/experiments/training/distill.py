@@ -41,7 +41,7 @@ from prosthetic_grasp.experiments.training.checkpoint import (
     save_checkpoint,
     write_segment,
 )
-from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy
+from prosthetic_grasp.experiments.training.trained_policy import RunPolicy, TrainedPolicy
 from prosthetic_grasp.experiments.training.trainer import lock_run_dir
 
 COLLECT_SEED_OFFSET = 30_000_000  # distillation episodes: seed + this + 1000 * iteration + episode
@@ -81,7 +81,7 @@ class DistillConfig:
             raise ValueError(f"lr={self.lr!r} must be in (0, 1)")
 
 
-def student_options(teacher: TrainedPolicy, given: Mapping[str, Any]) -> EnvOptions:
+def student_options(teacher: RunPolicy, given: Mapping[str, Any]) -> EnvOptions:
     """The student's world: the teacher's, with O6 and the options a user `given` on top; ValueError when the
     teacher cannot teach in it (not a state policy, or another action mode)."""
     if teacher.env_options.obs_set == "O6" or not isinstance(teacher, TrainedPolicy):
@@ -128,9 +128,7 @@ class Distiller:
     # ------------------------------------------------------------------------------------------
     def act(self, obs: dict[str, np.ndarray], info: Mapping[str, Any] | None = None) -> np.ndarray:
         """The student's command for one O6 observation."""
-        with torch.no_grad():
-            image = torch.as_tensor(obs["image"]).unsqueeze(0)
-            return self.student(image, torch.as_tensor(obs["sensed"]).unsqueeze(0)).squeeze(0).numpy()
+        return self.student.act(obs)
 
     def label(self) -> np.ndarray:
         """The teacher's command for the environment's state now."""
@@ -286,10 +284,10 @@ class Distiller:
         return True
 
 
-def distill(teacher_file: Path, options: EnvOptions, config: DistillConfig, run_dir: Path,
+def distill(teacher: TrainedPolicy, teacher_file: Path, options: EnvOptions, config: DistillConfig, run_dir: Path,
             progress: bool = True) -> tuple[Distiller, bool]:  # fmt: skip
-    """Distill (or continue distilling) into `run_dir`; returns the distiller and whether it resumed."""
-    teacher = TrainedPolicy.from_file(teacher_file)
+    """Distill (or continue distilling) `teacher`, loaded from `teacher_file`, into `run_dir`; returns the
+    distiller and whether it resumed."""
     distiller = Distiller(teacher, teacher_file, options, config, run_dir)
     lock = lock_run_dir(Path(run_dir), f"pid {os.getpid()} (distill)")  # RunInUseError while another holds it
     try:

@@ -55,11 +55,7 @@ class TrainedPolicy:
             norm = ObservationNormalizer(1)
             norm.load_state_dict(state["normalizer"])
             return cls(policy_payload(state["agent"]["policy"], norm, state["config"]))
-        try:
-            payload = torch.load(path, weights_only=False)
-        except Exception as exc:  # noqa: BLE001
-            raise CorruptCheckpointError(f"{path}: cannot be loaded ({type(exc).__name__})") from None
-        return cls(payload)
+        return cls(_read_payload(path))
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         return normalize(obs, self.obs_mean, self.obs_inv_std, self.obs_clip)
@@ -68,6 +64,14 @@ class TrainedPolicy:
         with torch.no_grad():
             x = torch.as_tensor(self.normalize(np.asarray(obs))).unsqueeze(0)
             return self.policy.mean_action(x).squeeze(0).numpy()
+
+
+def _read_payload(path: Path) -> dict[str, Any]:
+    """What a policy file holds; CorruptCheckpointError when it cannot be read."""
+    try:
+        return torch.load(path, weights_only=False)
+    except Exception as exc:  # noqa: BLE001
+        raise CorruptCheckpointError(f"{path}: cannot be loaded ({type(exc).__name__})") from None
 
 
 class DistilledPolicy:
@@ -83,13 +87,10 @@ class DistilledPolicy:
         self.student.load_state_dict(payload["student"])
         self.student.eval()
         self.n_act = int(arch["n_act"])
-        self.image_shape = tuple(arch["image_shape"])
+        self.image_shape = self.student.image_shape
 
     def __call__(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any] | None = None) -> np.ndarray:
-        with torch.no_grad():
-            image = torch.as_tensor(np.asarray(obs["image"])).unsqueeze(0)
-            sensed = torch.as_tensor(np.asarray(obs["sensed"])).unsqueeze(0)
-            return self.student(image, sensed).squeeze(0).numpy()
+        return self.student.act(obs)
 
 
 RunPolicy = TrainedPolicy | DistilledPolicy
@@ -99,15 +100,12 @@ RunPolicy = TrainedPolicy | DistilledPolicy
 def load_policy_file(path: str | Path) -> RunPolicy:
     """The policy in a policy file or checkpoint of `train`, or in a policy file of `distill`."""
     path = Path(path)
-    if path.parent.name != "checkpoints":
-        try:
-            payload = torch.load(path, weights_only=False)
-        except Exception as exc:  # noqa: BLE001
-            raise CorruptCheckpointError(f"{path}: cannot be loaded ({type(exc).__name__})") from None
-        if isinstance(payload, dict) and payload.get("kind") == "student":
-            return DistilledPolicy(payload)
-        return TrainedPolicy(payload)
-    return TrainedPolicy.from_file(path)
+    if path.parent.name == "checkpoints":
+        return TrainedPolicy.from_file(path)
+    payload = _read_payload(path)
+    if isinstance(payload, dict) and payload.get("kind") == "student":
+        return DistilledPolicy(payload)
+    return TrainedPolicy(payload)
 
 
 CHECKPOINT_CHOICES = "final (policy.pt, the default), best (best_policy.pt) or a checkpoint file"
