@@ -54,12 +54,14 @@ def _add_env_flags(p: argparse.ArgumentParser, defaults: str) -> None:
     add_flags(p, EnvOptions, f"environment options (left out: {defaults})")
 
 
-def _env_options(args: argparse.Namespace, base: EnvOptions | None = None) -> EnvOptions:
-    """`base` (a run's options, or the defaults) with the environment flags given on top."""
+def _env_options(args: argparse.Namespace, base: EnvOptions | None = None, *, trained: bool = False) -> EnvOptions:
+    """`base` (a run's options, or the defaults) with the environment flags given on top; `trained`: `base` is a
+    trained policy's world, whose hand cannot change."""
     from prosthetic_grasp.env.options import EnvOptionError, EnvOptions
 
+    base = base or EnvOptions()
     try:
-        return (base or EnvOptions()).override(**given_values(args, EnvOptions))
+        return (base.for_run if trained else base.override)(**given_values(args, EnvOptions))
     except EnvOptionError as exc:
         raise UsageError(_flag_message(exc)) from None
 
@@ -265,7 +267,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
     _check_file("--video", args.video, (".mp4", ".gif"))
     policy = _load_policy(args)
-    options = _env_options(args, policy.env_options)
+    options = _env_options(args, policy.env_options, trained=True)
     if args.robustness:
         return _robustness(args, policy, options)
     for flag in ("families", "workers"):
@@ -409,7 +411,7 @@ def _cmd_figure(args: argparse.Namespace) -> int:
     _check_file("--out", args.out, (".png",))
     run_dir = Path(args.run_dir)
     policy = _load_policy(args)
-    options = _env_options(args, policy.env_options)
+    options = _env_options(args, policy.env_options, trained=True)
     _make_env(options).close()  # a bad option fails here, before any episode
     if args.kind == "frames":
         try:
@@ -430,6 +432,7 @@ def _export_parser(sub: argparse._SubParsersAction) -> None:
     _add_run_flags(p)
     p.add_argument("--format", required=True, help="onnx (for prosthetic_grasp.runtime.GraspController) or torchscript")
     p.add_argument("--out", required=True, metavar="FILE", help="file to write (.onnx or .pt)")
+    p.add_argument("--hand", default=None, help="the hand the controller is for: refused unless it is the run's own")
     p.set_defaults(func=_cmd_export)
 
 
@@ -441,6 +444,8 @@ def _cmd_export(args: argparse.Namespace) -> int:
     if problem:
         raise UsageError(problem)
     policy = _load_policy(args)
+    if args.hand is not None:
+        _env_options(argparse.Namespace(hand=args.hand), policy.env_options, trained=True)
     try:
         out = export_policy(policy, args.format, args.out, source=f"{args.run_dir} ({args.checkpoint})")
     except ValueError as exc:
@@ -611,6 +616,26 @@ def _cmd_solvable(args: argparse.Namespace) -> int:
     return 0
 
 
+def _hand_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("hand", help="check a hand's model and declaration: what the task needs and what it found")
+    p.add_argument("action", choices=("check",), help="check: load PATH, validate it, print what it found")
+    p.add_argument("path", metavar="PATH", help="a hand declaration (hand.toml), its folder, or ours / authors")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.set_defaults(func=_cmd_hand)
+
+
+def _cmd_hand(args: argparse.Namespace) -> int:
+    from prosthetic_grasp.env.hand_check import format_report, hand_report
+    from prosthetic_grasp.env.hands import HandError
+
+    try:
+        report = hand_report(args.path)
+    except HandError as exc:
+        raise UsageError(str(exc)) from None
+    print(json.dumps(report) if args.json else format_report(report))
+    return 0
+
+
 def _doctor_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("doctor", help="what a bug report needs: versions, rendering backend, CPU (bf16, cores)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
@@ -637,7 +662,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"prosthetic-grasp {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=OneLineErrorParser)
     for add in (_rollout_parser, _train_parser, _evaluate_parser, _experiment_parser, _figure_parser, _distill_parser,
-                _export_parser, _demos_parser, _clean_parser, _solvable_parser, _doctor_parser):  # fmt: skip
+                _export_parser, _demos_parser, _clean_parser, _solvable_parser, _hand_parser,
+                _doctor_parser):  # fmt: skip
         add(sub)
     return parser
 

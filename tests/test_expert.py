@@ -58,7 +58,7 @@ def test_expert_phases_follow_eq5():
     assert expert.act({"closure": 0.0, "normalized_distance": 0.1, "distance": 0.05})[0] == 1.0  # clipped
 
 
-@pytest.mark.parametrize("kwargs", [dict(gain=0), dict(h_open=1.5), dict(n_actions=3), dict(critical_distance=-1)])
+@pytest.mark.parametrize("kwargs", [dict(gain=0), dict(h_open=1.5), dict(n_actions=0), dict(critical_distance=-1)])
 def test_bad_expert_parameters_raise(kwargs):
     with pytest.raises(ValueError):
         ScriptedExpert(**kwargs)

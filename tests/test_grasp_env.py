@@ -12,8 +12,9 @@ import pytest
 from conftest import rollout
 
 import prosthetic_grasp  # noqa: F401  (registers the environment)
-from prosthetic_grasp.env import hand_constants as hc
+from prosthetic_grasp.env import scene_constants as sc
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+from prosthetic_grasp.env.hands import load_hand
 from prosthetic_grasp.env.observations import OBS_SETS, obs_set_size
 from prosthetic_grasp.expert import ScriptedExpert
 
@@ -71,10 +72,10 @@ def test_episode_lasts_251_steps_and_obs_elements_are_what_they_say(env):
     obs, info = env.reset(seed=3)
     # position: 11 joint angles, hand pose, object pose; r_rel = object - palm centre.
     np.testing.assert_allclose(obs[11:14], env.data.site_xpos[env._palm_site], atol=1e-9)
-    np.testing.assert_allclose(obs[18:21], [0, 0, hc.OBJECT_REST_HEIGHT], atol=1e-6)
+    np.testing.assert_allclose(obs[18:21], [0, 0, sc.OBJECT_REST_HEIGHT], atol=1e-6)
     np.testing.assert_allclose(obs[48:51], obs[18:21] - obs[11:14], atol=1e-9)
     assert obs[51] == pytest.approx(np.linalg.norm(obs[48:51]))
-    assert info["closure"] == pytest.approx(hc.INITIAL_CLOSURE)
+    assert info["closure"] == pytest.approx(load_hand("ours").initial_closure)
     assert info["normalized_distance"] == pytest.approx(1.0)
     steps, truncated = 0, False
     while not truncated:
@@ -106,7 +107,7 @@ def test_different_seeds_give_different_start_states(env):
     # Hand start positions spread over the sampled range of r.
     hand_xy = starts[:, 11:13] - starts[:, 18:20]
     dist = np.linalg.norm(hand_xy, axis=1)
-    assert dist.min() >= 0.20 and dist.max() <= np.hypot(0.45, abs(hc.GRASP_OFFSET_LATERAL)) + 1e-9
+    assert dist.min() >= 0.20 and dist.max() <= np.hypot(0.45, abs(load_hand("ours").grasp_offset[1])) + 1e-9
     assert dist.max() - dist.min() > 0.1
 
 
@@ -196,10 +197,10 @@ def test_model_parts_are_all_named_and_sized_as_the_constants_say():
             name = getattr(m, kind)(i).name
             assert name or (kind == "body" and i == 0), f"unnamed {kind} {i}"
     hinges = [m.joint(i).name for i in range(m.njnt) if m.jnt_type[i] == mujoco.mjtJoint.mjJNT_HINGE]
-    assert tuple(hinges) == hc.HAND_JOINTS
-    assert m.opt.timestep == hc.PHYSICS_TIMESTEP
+    assert tuple(hinges) == load_hand("ours").joints
+    assert m.opt.timestep == sc.PHYSICS_TIMESTEP
     assert m.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON and m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
-    obj = m.body(hc.OBJECT_BODY)
+    obj = m.body(sc.OBJECT_BODY)
     assert obj.mass[0] == pytest.approx(1000 * np.pi * 0.025**2 * 0.25, rel=1e-6)
     for name, lo, hi in (
         ("index_proximal", 0, 1.57),

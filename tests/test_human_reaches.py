@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from prosthetic_grasp.cli import main
-from prosthetic_grasp.env import hand_constants as hc
+from prosthetic_grasp.env import scene_constants as sc
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.env.human_reaches import (
     PACKAGED_REACHES,
@@ -139,7 +139,7 @@ def test_alignment_puts_the_palm_on_its_grasp_point_at_reached():
     for seed in range(8):
         env.reset(seed=seed)
         transport = env.transport
-        reached_step = round(transport.reached_time / hc.CONTROL_TIMESTEP)
+        reached_step = round(transport.reached_time / sc.CONTROL_TIMESTEP)
         for _ in range(reached_step):
             env.step(np.array([-1.0]))  # fingers open: contact cannot push the hand
         palm = env.data.site_xpos[env._palm_site]

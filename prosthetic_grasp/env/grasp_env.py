@@ -11,15 +11,16 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from prosthetic_grasp.env import hand_constants as hc
+from prosthetic_grasp.env import scene_constants as sc
+from prosthetic_grasp.env.hands import HandSpec, build_model, load_hand
 from prosthetic_grasp.env.human_reaches import HumanReach
 from prosthetic_grasp.env.observations import (
     ELEMENT_BOUNDS,
-    ELEMENT_SIZES,
     OBS_SETS,
     PIXEL_OBS_SETS,
     SENSED_BOUND,
-    SENSED_SIZE,
+    element_sizes,
+    sensed_size,
 )
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.env.palm_camera import PalmCamera
@@ -127,7 +128,7 @@ class ProstheticGraspEnv(gym.Env):
     the scene).
     """
 
-    metadata = {"render_modes": list(RENDER_MODES), "render_fps": round(1.0 / hc.CONTROL_TIMESTEP)}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": round(1.0 / sc.CONTROL_TIMESTEP)}
     action_space: spaces.Box
     observation_space: spaces.Box | spaces.Dict
 
@@ -158,10 +159,12 @@ class ProstheticGraspEnv(gym.Env):
         self.randomization = randomization = options.domain_randomization()
         self._streams = option_streams(None)
         self.world: dict[str, Any] = randomization.sample(self._streams)
-        self._rest_height = hc.OBJECT_REST_HEIGHT
+        self._rest_height = sc.OBJECT_REST_HEIGHT
         self._sensed: deque | None = None
 
-        self.model = mujoco.MjModel.from_xml_path(str(hc.SCENE_XML))
+        self.hand: HandSpec = load_hand(options.hand)
+        self._sizes = element_sizes(self.hand.n_joints)
+        self.model = build_model(self.hand)
         self.data = mujoco.MjData(self.model)
         cameras = [self.model.camera(i).name for i in range(self.model.ncam)]
         if camera not in cameras:
@@ -171,13 +174,13 @@ class ProstheticGraspEnv(gym.Env):
 
         self._piece_durations = self._pieces(self.options.transport_duration)
         longest = max([self.options.transport_duration, *(randomization.transport_duration or ())])
-        self.max_episode_steps = round(sum(self._pieces(longest)) / hc.CONTROL_TIMESTEP) + 1
+        self.max_episode_steps = round(sum(self._pieces(longest)) / sc.CONTROL_TIMESTEP) + 1
         if self.reaches:
             longest = max(self.reaches, key=lambda r: r.duration)
             self.max_episode_steps = self._replay(longest, np.zeros(3), 0.0).n_steps
         self.episode_steps = self.max_episode_steps
 
-        n_act = 1 if options.action_mode == "synergy" else len(hc.FINGERS)
+        n_act = 1 if options.action_mode == "synergy" else self.hand.n_fingers
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), dtype=np.float32)
         self._layouts: dict[str, list[tuple[str, int, int]]] = {}
         self.palm_camera: PalmCamera | None = None
@@ -185,15 +188,17 @@ class ProstheticGraspEnv(gym.Env):
             problem = missing_backend()
             if problem:
                 raise ValueError(f"obs_set={options.obs_set} renders the palm camera: {problem}")
-            self.palm_camera = PalmCamera(self.model, hc.PALM_CAMERA, options.image_size, options.image_channels)
+            if not self.hand.camera:
+                raise ValueError(f"obs_set={options.obs_set} needs a palm camera; hand {self.hand.name!r} has none")
+            self.palm_camera = PalmCamera(self.model, self.hand.camera, options.image_size, options.image_channels)
             self.observation_space = spaces.Dict({
                 "image": spaces.Box(0, 255, self.palm_camera.shape, dtype=np.uint8),
-                "sensed": spaces.Box(-SENSED_BOUND, SENSED_BOUND, (SENSED_SIZE,), dtype=np.float64),
+                "sensed": spaces.Box(-SENSED_BOUND, SENSED_BOUND, (sensed_size(self.hand.n_joints),), dtype=np.float64),
             })  # fmt: skip
         else:
             self._layout = self._state_layout(options.obs_set)
-            low = np.concatenate([np.full(ELEMENT_SIZES[e], ELEMENT_BOUNDS[e][0]) for e in self.obs_elements])
-            high = np.concatenate([np.full(ELEMENT_SIZES[e], ELEMENT_BOUNDS[e][1]) for e in self.obs_elements])
+            low = np.concatenate([np.full(self._sizes[e], ELEMENT_BOUNDS[e][0]) for e in self.obs_elements])
+            high = np.concatenate([np.full(self._sizes[e], ELEMENT_BOUNDS[e][1]) for e in self.obs_elements])
             self.observation_space = spaces.Box(low, high, dtype=np.float64)
 
         self.transport: Transport | None = None
@@ -204,10 +209,10 @@ class ProstheticGraspEnv(gym.Env):
     # ----------------------------------------------------------------------------------------------
     # Model reads: named, computed once.
     def _read_model_indices(self) -> None:
-        m = self.model
-        jnt = [m.joint(n).id for n in hc.HAND_JOINTS]
-        hand_free = m.joint(hc.HAND_FREE_JOINT).id
-        obj_free = m.joint(hc.OBJECT_FREE_JOINT).id
+        m, hand = self.model, self.hand
+        jnt = [m.joint(n).id for n in hand.joints]
+        hand_free = next(j for j in range(m.njnt) if m.jnt_bodyid[j] == m.body(hand.root_body).id)
+        obj_free = m.joint(sc.OBJECT_FREE_JOINT).id
         self._hand_qadr = int(m.jnt_qposadr[hand_free])
         self._obj_qadr = int(m.jnt_qposadr[obj_free])
         self._pos_idx = np.concatenate(
@@ -217,31 +222,30 @@ class ProstheticGraspEnv(gym.Env):
             [m.jnt_dofadr[jnt], np.arange(6) + m.jnt_dofadr[hand_free], np.arange(6) + m.jnt_dofadr[obj_free]]
         ).astype(np.intp)
         self._hand_dofadr = int(m.jnt_dofadr[hand_free])
-        self._proximal_qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in hc.PROXIMAL_JOINTS], dtype=np.intp)
-        self._proximal_open = np.array(hc.PROXIMAL_OPEN)
-        self._inv_proximal_span = 1.0 / (np.array(hc.PROXIMAL_CLOSED) - self._proximal_open)
-        self._closing_speed = np.array(hc.CLOSING_SPEED)
-        act_ids = [m.actuator(n).id for n in hc.FINGER_ACTUATORS]
-        if act_ids != list(range(act_ids[0], act_ids[0] + len(act_ids))):
-            raise RuntimeError(f"finger actuators must be consecutive in the scene, got ids {act_ids}")
-        self._act_slice = slice(act_ids[0], act_ids[0] + len(act_ids))
-        self._thumb_rot_act = m.actuator(hc.THUMB_ROTATION_ACTUATOR).id
-        self._mocap_id = int(m.body_mocapid[m.body(hc.HAND_MOCAP_BODY).id])
-        self._palm_site = m.site(hc.PALM_SITE).id
-        self._object_geom = m.geom(hc.OBJECT_GEOM).id
-        self._hand_body = m.body(hc.HAND_BODY).id
-        self._object_body = m.body(hc.OBJECT_BODY).id
+        self._proximal_qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in hand.proximal_joints], dtype=np.intp)
+        self._proximal_open = np.array(hand.open)
+        self._inv_proximal_span = 1.0 / (np.array(hand.closed) - self._proximal_open)
+        self._closing_speed = hand.closing_ctrl(m)
+        self._couplings = _couplings(m, hand)
+        first = m.actuator(hand.actuators[0]).id
+        self._act_slice = slice(first, first + hand.n_fingers)
+        self._held = [(int(m.jnt_qposadr[m.joint(h.joint).id]), m.actuator(h.actuator).id, h.value) for h in hand.held]
+        self._mocap_id = int(m.body_mocapid[m.body(sc.HAND_MOCAP_BODY).id])
+        self._palm_site = m.site(hand.palm_site).id
+        self._object_geom = m.geom(sc.OBJECT_GEOM).id
+        self._hand_body = m.body(hand.root_body).id
+        self._object_body = m.body(sc.OBJECT_BODY).id
         self._object_defaults = ObjectDefaults.read(m, self._object_geom, self._object_body)
-        self._materials = (m.material(hc.OBJECT_MATERIAL).id, m.material(hc.TABLE_MATERIAL).id)
-        self._palm_camera_id = m.camera(hc.PALM_CAMERA).id
+        self._materials = (m.material(sc.OBJECT_MATERIAL).id, m.material(sc.TABLE_MATERIAL).id)
+        self._palm_camera_id = m.camera(hand.camera).id if hand.camera else -1
         self._appearance = AppearanceDefaults.read(m, *self._materials, self._palm_camera_id)
         self._act_gain = m.actuator_gainprm[self._act_slice, 0].copy()
         self._act_force = m.actuator_forcerange[self._act_slice].copy()
-        self._n_substeps = hc.N_SUBSTEPS
+        self._n_substeps = sc.N_SUBSTEPS
         self._appearance_changed = False
         self._watch_divergence()
-        if not math.isclose(m.opt.timestep, hc.PHYSICS_TIMESTEP):
-            raise RuntimeError(f"scene timestep {m.opt.timestep} differs from {hc.PHYSICS_TIMESTEP}")
+        if not math.isclose(m.opt.timestep, sc.PHYSICS_TIMESTEP):
+            raise RuntimeError(f"scene timestep {m.opt.timestep} differs from {sc.PHYSICS_TIMESTEP}")
 
     # ----------------------------------------------------------------------------------------------
     def step(self, action: np.ndarray) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
@@ -259,7 +263,7 @@ class ProstheticGraspEnv(gym.Env):
         if self._divergence_warnings() != warnings_before:
             raise PhysicsDivergenceError(
                 "MuJoCo found NaN, infinite or huge positions, velocities or accelerations in control step"
-                f" {self._steps + 1} (t={self._steps * hc.CONTROL_TIMESTEP:.2f} s)"
+                f" {self._steps + 1} (t={self._steps * sc.CONTROL_TIMESTEP:.2f} s)"
                 " and reset the simulation; this episode cannot continue"
             )
         self._steps += 1
@@ -285,7 +289,7 @@ class ProstheticGraspEnv(gym.Env):
         self._rest_height = placed.rest_height
         mujoco.mj_resetData(m, d)
         start, grasp, yaw = self._sample_reach(
-            placed.radius - hc.OBJECT_RADIUS, world["lateral_offset"] or 0.0, placed.height
+            placed.radius - sc.OBJECT_RADIUS, world["lateral_offset"] or 0.0, placed.height
         )
         # Symmetric about its axis except a box, which is turned to face the hand (identity for the paper).
         facing = yaw_quat(yaw) if world["object_shapes"] == "box" else np.array([1.0, 0.0, 0.0, 0.0])
@@ -296,8 +300,7 @@ class ProstheticGraspEnv(gym.Env):
         d.mocap_quat[self._mocap_id] = quat
         d.qpos[self._obj_qadr : self._obj_qadr + 3] = (0.0, 0.0, self._rest_height)
         d.qpos[self._obj_qadr + 3 : self._obj_qadr + 7] = facing
-        self._set_hand_closure(hc.INITIAL_CLOSURE)
-        d.ctrl[self._thumb_rot_act] = hc.THUMB_ROTATION_OPPOSED
+        self._set_hand_closure(self.hand.initial_closure)
         mujoco.mj_forward(m, d)
         self._steps = 0
         self._episode_return = 0.0
@@ -336,17 +339,17 @@ class ProstheticGraspEnv(gym.Env):
             lift_goal = grasp + np.array([0.0, 0.0, self.options.lift_distance])
             pieces = self._pieces(world["transport_duration"]) if world["transport_duration"] else self._piece_durations
             waypoints = np.array([start, grasp, lift_goal])
-            min_jerk = MinimumJerkTransport(waypoints, pieces, hc.CONTROL_TIMESTEP, DELTA_FRACTION)
+            min_jerk = MinimumJerkTransport(waypoints, pieces, sc.CONTROL_TIMESTEP, DELTA_FRACTION)
             self.transport, self.episode_steps = min_jerk, min_jerk.n_steps + 1
             if world["speed_profile"] or world["tremor_amplitude"]:
                 path = rollout_positions(min_jerk)
                 if world["speed_profile"]:
-                    path = warp_piece(path, round(pieces[0] / hc.CONTROL_TIMESTEP), world["speed_profile"])
+                    path = warp_piece(path, round(pieces[0] / sc.CONTROL_TIMESTEP), world["speed_profile"])
                 self.transport = PathTransport(path, np.tile(quat, (len(path), 1)))
         if world["tremor_amplitude"]:
             assert isinstance(self.transport, PathTransport)  # a path computed in advance, above
             tremor = world["tremor_amplitude"]
-            offsets = tremor_offsets(len(self.transport.positions), hc.CONTROL_TIMESTEP, **tremor)
+            offsets = tremor_offsets(len(self.transport.positions), sc.CONTROL_TIMESTEP, **tremor)
             self.transport.positions = self.transport.positions + offsets
             start = self.transport.positions[0]
         return start, quat
@@ -358,11 +361,11 @@ class ProstheticGraspEnv(gym.Env):
     @staticmethod
     def _pieces(duration: float) -> tuple[float, float]:
         """Approach T/2 then lift T/3 (SPEC 2), each rounded to whole control steps (s)."""
-        dt = hc.CONTROL_TIMESTEP
+        dt = sc.CONTROL_TIMESTEP
         return round(duration / 2 / dt) * dt, round(duration / 3 / dt) * dt
 
     def _sample_reach(
-        self, clearance: float = 0.0, sideways: float = 0.0, object_height: float = 2 * hc.OBJECT_HALF_HEIGHT
+        self, clearance: float = 0.0, sideways: float = 0.0, object_height: float = 2 * sc.OBJECT_HALF_HEIGHT
     ) -> tuple[np.ndarray, np.ndarray, float]:
         """Start, grasp point and hand yaw (rad). `clearance` (m) moves both back (a wider object),
         `sideways` (m) shifts the start only; the grasp height scales with the object's height."""
@@ -375,27 +378,32 @@ class ProstheticGraspEnv(gym.Env):
         forward = np.array([math.cos(yaw), math.sin(yaw), 0.0])
         lateral = np.array([-math.sin(yaw), math.cos(yaw), 0.0])
         # Object at the origin; the palm centre sits behind it and shifted so the object is on the finger side.
-        side = -hc.GRASP_OFFSET_LATERAL * lateral
-        grasp = -(hc.GRASP_OFFSET_FORWARD + clearance) * forward + side
-        if object_height != 2 * hc.OBJECT_HALF_HEIGHT:
-            grasp_z = max(grasp_z * object_height / (2 * hc.OBJECT_HALF_HEIGHT), MIN_GRASP_HEIGHT)
+        ahead, across = self.hand.grasp_offset
+        side = -across * lateral
+        grasp = -(ahead + clearance) * forward + side
+        if object_height != 2 * sc.OBJECT_HALF_HEIGHT:
+            grasp_z = max(grasp_z * object_height / (2 * sc.OBJECT_HALF_HEIGHT), MIN_GRASP_HEIGHT)
         grasp[2] = grasp_z
         start = -(r + clearance) * forward + side + sideways * lateral
         start[2] = self.options.start_height
         return start, grasp, yaw
 
     def _replay(self, reach: HumanReach, grasp_point: np.ndarray, heading: float) -> HumanReachTransport:
-        return HumanReachTransport(reach, grasp_point, heading, hc.CONTROL_TIMESTEP, self.options.time_stretch)
+        return HumanReachTransport(reach, grasp_point, heading, sc.CONTROL_TIMESTEP, self.options.time_stretch)
 
     def _set_hand_closure(self, closure: float) -> None:
-        q = self.data.qpos
-        prox = self._proximal_open + closure / self._inv_proximal_span
-        q[self._proximal_qadr] = prox
-        m = self.model
-        for finger, angle in zip(hc.FINGERS, prox):
-            ratio = hc.THUMB_DISTAL_RATIO if finger == "thumb" else 1.0
-            q[m.jnt_qposadr[m.joint(f"{finger}_distal").id]] = ratio * angle
-        q[m.jnt_qposadr[m.joint("thumb_rotation").id]] = hc.THUMB_ROTATION_OPPOSED
+        """Proximal joints at `closure`, coupled joints where their couplings put them, held joints held."""
+        q, ctrl = self.data.qpos, self.data.ctrl
+        q[self._proximal_qadr] = self._proximal_open + closure / self._inv_proximal_span
+        for target, source, poly, inverse in self._couplings:
+            x = q[source]
+            if inverse:
+                q[target] = (x - poly[0]) / poly[1]
+            else:
+                q[target] = poly[0] + x * (poly[1] + x * (poly[2] + x * (poly[3] + x * poly[4])))
+        for qadr, actuator, value in self._held:
+            q[qadr] = value
+            ctrl[actuator] = value
 
     def _validate_action(self, action: np.ndarray) -> np.ndarray:
         a = np.asarray(action, dtype=np.float64)
@@ -427,7 +435,7 @@ class ProstheticGraspEnv(gym.Env):
             layout: list[tuple[str, int, int]] = []
             for element in OBS_SETS[obs_set]:
                 start = layout[-1][2] if layout else 0
-                layout.append((element, start, start + ELEMENT_SIZES[element]))
+                layout.append((element, start, start + self._sizes[element]))
             self._layouts[obs_set] = layout
         return self._layouts[obs_set]
 
@@ -445,7 +453,7 @@ class ProstheticGraspEnv(gym.Env):
         velocities, the hand's velocity, angular velocity and gravity in its own frame, closure (`closure`
         when the caller has read it already)."""
         m, d = self.model, self.data
-        joints = hc.N_HAND_JOINTS
+        joints = self.hand.n_joints
         velocity = np.empty(6)  # angular then linear, in the hand's frame
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, self._hand_body, velocity, 1)
         gravity = -d.xmat[self._hand_body][6:9]  # world -z in the hand's frame: minus the third row of R
@@ -468,7 +476,7 @@ class ProstheticGraspEnv(gym.Env):
             "is_success": bool(self._episode_return > 0 and lifted),
             "lifted": bool(lifted),
             "episode_return": self._episode_return,
-            "time": self._steps * hc.CONTROL_TIMESTEP,
+            "time": self._steps * sc.CONTROL_TIMESTEP,
         }
         if self._sensed is not None:
             vector = self._sense(vector, info, self._sensed)
@@ -561,7 +569,9 @@ class ProstheticGraspEnv(gym.Env):
         self.__dict__.update({**defaults, **state})
         self.reaches = self.options.human_reaches()
         if physics is not None:  # (a pickle of prosthetic-grasp 0.3 and before holds the model and data)
-            self.model = mujoco.MjModel.from_xml_path(str(hc.SCENE_XML))
+            self.hand = load_hand(self.options.hand)
+            self._sizes = element_sizes(self.hand.n_joints)
+            self.model = build_model(self.hand)
             self.data = mujoco.MjData(self.model)
             self._read_model_indices()
             if self.palm_camera is not None:
@@ -577,3 +587,23 @@ class ProstheticGraspEnv(gym.Env):
 
     def _divergence_warnings(self) -> int:
         return sum(stat.number for stat in self._divergence_stats)
+
+
+def _couplings(model: mujoco.MjModel, hand: HandSpec) -> list[tuple[int, int, np.ndarray, bool]]:
+    """(target qpos address, source qpos address, polynomial, inverse) of each joint equality that ties a
+    joint to a finger's driven joint: q1 = c0 + c1 q2 + ... + c4 q2^4 (MuJoCo's polycoef; a driven joint1 is
+    solved for q2, which needs a linear polynomial)."""
+    driven = {model.joint(name).id for name in hand.proximal_joints}
+    couplings = []
+    for e in range(model.neq):
+        if int(model.eq_type[e]) != int(mujoco.mjtEq.mjEQ_JOINT) or model.eq_obj2id[e] < 0:
+            continue
+        j1, j2 = int(model.eq_obj1id[e]), int(model.eq_obj2id[e])
+        poly = model.eq_data[e, :5].copy()
+        if j2 in driven and j1 not in driven:
+            couplings.append((int(model.jnt_qposadr[j1]), int(model.jnt_qposadr[j2]), poly, False))
+        elif j1 in driven and j2 not in driven:
+            if poly[1] == 0 or np.any(poly[2:] != 0):
+                raise ValueError(f"joint coupling {model.equality(e).name!r} of hand {hand.name!r} must be linear")
+            couplings.append((int(model.jnt_qposadr[j2]), int(model.jnt_qposadr[j1]), poly, True))
+    return couplings

@@ -3,16 +3,25 @@ camera with what the hand itself senses (no object pose, no distance: what a pro
 
 from __future__ import annotations
 
-ELEMENT_SIZES: dict[str, int] = {
-    "position": 25,  # hand joint positions 11, hand pose 7 (position, quaternion), object pose 7
-    "velocity": 23,  # hand joint velocities 11, hand velocity 6, object velocity 6
-    "r_rel": 3,  # object position minus palm centre (m)
-    "abs_r_rel": 1,  # |r_rel| (m)
-    "abs_r_rel_xy": 1,  # |r_rel| projected on the table (m)
-    "closure": 1,  # h: 0 fully open, 1 fully closed
-    "normalized_distance": 1,  # d = |r_rel,xy| / |r_rel,xy| at reset (the expert's input)
-}
-"""Size of each observation element."""
+PAPER_HAND_JOINTS: int = 11
+"""The paper's hands (ours and the authors') have 11 hinges; another hand's sets grow or shrink with its joints."""
+
+
+def element_sizes(n_joints: int = PAPER_HAND_JOINTS) -> dict[str, int]:
+    """Size of each observation element for a hand of `n_joints` joints."""
+    return {
+        "position": n_joints + 14,  # hand joint positions, hand pose 7 (position, quaternion), object pose 7
+        "velocity": n_joints + 12,  # hand joint velocities, hand velocity 6, object velocity 6
+        "r_rel": 3,  # object position minus palm centre (m)
+        "abs_r_rel": 1,  # |r_rel| (m)
+        "abs_r_rel_xy": 1,  # |r_rel| projected on the table (m)
+        "closure": 1,  # h: 0 fully open, 1 fully closed
+        "normalized_distance": 1,  # d = |r_rel,xy| / |r_rel,xy| at reset (the expert's input)
+    }
+
+
+ELEMENT_SIZES: dict[str, int] = element_sizes()
+"""Size of each observation element with the paper's 11-joint hand (O0 52: position 25, velocity 23, ...)."""
 
 ELEMENT_BOUNDS: dict[str, tuple[float, float]] = {
     "position": (-10.0, 10.0),  # m, rad and quaternion components: far beyond anything reachable
@@ -36,14 +45,15 @@ OBS_SETS: dict[str, tuple[str, ...]] = {
 """The elements of each observation set, in the order they are concatenated."""
 
 
-def obs_set_size(name: str) -> int:
-    """Length of the observation vector of set `name` (one of OBS_SETS)."""
-    return sum(ELEMENT_SIZES[e] for e in OBS_SETS[name])
+def obs_set_size(name: str, n_joints: int = PAPER_HAND_JOINTS) -> int:
+    """Length of the observation vector of set `name` (one of OBS_SETS) for a hand of `n_joints` joints."""
+    sizes = element_sizes(n_joints)
+    return sum(sizes[e] for e in OBS_SETS[name])
 
 
 SENSED_SIZES: dict[str, int] = {
-    "joint_position": 11,  # hand joint angles (rad), the order of hand_constants.HAND_JOINTS
-    "joint_velocity": 11,  # their velocities (rad/s)
+    "joint_position": PAPER_HAND_JOINTS,  # hand joint angles (rad), in the order of the hand's `joints`
+    "joint_velocity": PAPER_HAND_JOINTS,  # their velocities (rad/s)
     "hand_velocity": 3,  # the hand's linear velocity in its own frame (m/s), as an IMU integrates it
     "hand_angular_velocity": 3,  # the hand's angular velocity in its own frame (rad/s), a gyroscope's reading
     "gravity": 3,  # the downward unit vector in the hand's frame, as an accelerometer senses it at rest
@@ -52,6 +62,12 @@ SENSED_SIZES: dict[str, int] = {
 """The hand's own measurements in O6's `sensed` vector, in this order."""
 
 SENSED_SIZE: int = sum(SENSED_SIZES.values())
+
+
+def sensed_size(n_joints: int = PAPER_HAND_JOINTS) -> int:
+    """Length of O6's `sensed` vector for a hand of `n_joints` joints (32 for the paper's hands)."""
+    return SENSED_SIZE + 2 * (n_joints - PAPER_HAND_JOINTS)
+
 SENSED_BOUND: float = 1000.0
 """Finite bound of every `sensed` element (rad/s and m/s; a state outside it has diverged)."""
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, fields
 from functools import cache
 from typing import Any
 
+from prosthetic_grasp.env.hands import HandError, load_hand
 from prosthetic_grasp.env.human_reaches import HumanReach, ReachDataError, load_reaches, select_reaches
 from prosthetic_grasp.env.observations import IMAGE_CHANNELS, OBS_SET_NAMES
 from prosthetic_grasp.env.randomization import DomainRandomization
@@ -66,6 +67,10 @@ class EnvOptions:
         choices=OBS_SET_NAMES,
     )  # fmt: skip
     action_mode: str = option("synergy", "synergy (one command, the paper) or fingers (five)", choices=ACTION_MODES)
+    hand: str = option(
+        "ours", "the hand: ours (the project's, the default), authors (the paper authors' model) or a path to a "
+        "hand declaration (hand.toml, docs/hands.md)",
+    )  # fmt: skip
     transport: str = option(
         "min_jerk", "how the human carries the hand: min_jerk (the paper's model) or human (recorded reaches)",
         choices=TRANSPORTS,
@@ -123,6 +128,10 @@ class EnvOptions:
             if given:
                 raise EnvOptionError(f"{given[0]} needs transport='human' (got {given[0]}={getattr(self, given[0])!r})",
                                      option=given[0])  # fmt: skip
+        try:
+            load_hand(self.hand)
+        except HandError as exc:
+            raise EnvOptionError(str(exc), option="hand") from None
         randomization = self.domain_randomization()
         if self.transport == "human" and set(MIN_JERK_ONLY) & set(randomization.enabled):
             raise EnvOptionError(f"randomization of {', '.join(MIN_JERK_ONLY)} needs transport='min_jerk'")
@@ -140,6 +149,15 @@ class EnvOptions:
         if changes.get("transport", self.transport) != "human":
             changes.update({name: "" for name in REACH_SELECTION if name not in changes})
         return self.replace(**changes)
+
+    def for_run(self, **given: Any) -> EnvOptions:
+        """`override` for a trained policy's world (`self`): the same, except that another hand is refused,
+        since a policy's observations and actions belong to the hand it was trained on."""
+        hand = given.get("hand", self.hand)
+        if hand != self.hand:
+            raise EnvOptionError(f"this policy was trained on hand {self.hand!r} and cannot drive hand {hand!r}; "
+                                 f"leave out hand or train one on {hand!r}", option="hand")  # fmt: skip
+        return self.override(**given)
 
     @classmethod
     def from_dict(cls, values: dict[str, Any] | None) -> EnvOptions:

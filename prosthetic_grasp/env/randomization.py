@@ -15,15 +15,15 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from prosthetic_grasp.env import hand_constants as hc
+from prosthetic_grasp.env import scene_constants as sc
 
 SHAPES: tuple[str, ...] = ("cylinder", "box", "sphere", "capsule")
 """Objects a cylindrical (power) grasp can hold; all stand upright on the table."""
 
 DEFAULT_OBJECT: dict[str, Any] = {
     "shape": "cylinder",
-    "radius": hc.OBJECT_RADIUS,  # (m) cylinder/capsule/sphere radius, box half width
-    "height": 2 * hc.OBJECT_HALF_HEIGHT,  # (m) full height (a sphere's is its diameter)
+    "radius": sc.OBJECT_RADIUS,  # (m) cylinder/capsule/sphere radius, box half width
+    "height": 2 * sc.OBJECT_HALF_HEIGHT,  # (m) full height (a sphere's is its diameter)
 }
 
 # Limits that keep the world physical and graspable by this hand (checked when options are made).
@@ -305,14 +305,14 @@ def apply_object(model: mujoco.MjModel, geom: int, body: int, defaults: ObjectDe
     changed = shape != "cylinder" or radius != DEFAULT_OBJECT["radius"] or height != DEFAULT_OBJECT["height"]
     if not changed and sample["object_mass"] is None and sample["object_friction"] is None:
         _restore_object(model, geom, body, defaults)
-        return PlacedObject(hc.OBJECT_REST_HEIGHT, hc.OBJECT_RADIUS, 2 * hc.OBJECT_HALF_HEIGHT)
+        return PlacedObject(sc.OBJECT_REST_HEIGHT, sc.OBJECT_RADIUS, 2 * sc.OBJECT_HALF_HEIGHT)
     gtype, size, rbound, aabb_half, rest = object_geometry(shape, radius, height)
     model.geom_type[geom] = gtype
     model.geom_size[geom] = size
     model.geom_rbound[geom] = rbound
     model.geom_aabb[geom] = np.concatenate([np.zeros(3), aabb_half])
     volume, unit_inertia = solid_volume_and_inertia(shape, radius, height)
-    density = defaults.mass / solid_volume_and_inertia("cylinder", hc.OBJECT_RADIUS, 2 * hc.OBJECT_HALF_HEIGHT)[0]
+    density = defaults.mass / solid_volume_and_inertia("cylinder", sc.OBJECT_RADIUS, 2 * sc.OBJECT_HALF_HEIGHT)[0]
     mass = sample["object_mass"] if sample["object_mass"] is not None else density * volume
     model.body_mass[body] = mass
     model.body_inertia[body] = mass * unit_inertia

@@ -14,6 +14,10 @@ EXPERT_PRESETS: dict[str, dict[str, float]] = {
     # of subjects 01-06: open fully, close harder and earlier. 92.8 % on fresh reaches of the held-out
     # subjects 07 and 08 (the paper's values: 59.5 %), and 100 % on the minimum-jerk model (docs/results.md).
     "reach": {"gain": 4.0, "h_open": 0.0, "h_closed": 1.0, "critical_distance": 0.3, "close_distance": 0.12},
+    # Eq. (5) with the fingers fully open while approaching: the authors' hand (hand="authors") leaves the
+    # cylinder a gap only a few millimetres wider than itself between its open fingers and its opposed thumb,
+    # which the paper's h_open = 0.2 closes (docs/results.md, "Two hands").
+    "open": {"h_open": 0.0},
 }
 """Named parameter sets of `ScriptedExpert` (`ScriptedExpert.preset(name)`, the training option `expert`)."""
 
@@ -32,7 +36,8 @@ class ScriptedExpert:
         critical_distance: d_c; close once d < d_c.
         close_distance: also close once the palm centre is this near the object axis (m). For
             short reaches d stays above d_c at the grasp point, so the paper's rule alone never closes.
-        n_actions: 1 for the synergy action, 5 for per-finger actions (all get the same command).
+        n_actions: 1 for the synergy action, the hand's finger count for per-finger actions (all get the same
+            command).
     """
 
     gain: float = 2.0
@@ -50,8 +55,8 @@ class ScriptedExpert:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
         if self.critical_distance < 0 or self.close_distance < 0:
             raise ValueError("critical_distance and close_distance must be >= 0")
-        if self.n_actions not in (1, 5):
-            raise ValueError(f"n_actions must be 1 (synergy) or 5 (fingers), got {self.n_actions}")
+        if not (isinstance(self.n_actions, int) and self.n_actions >= 1):
+            raise ValueError(f"n_actions must be 1 (synergy) or the hand's finger count, got {self.n_actions}")
 
     @classmethod
     def preset(cls, name: str, n_actions: int = 1) -> ScriptedExpert:

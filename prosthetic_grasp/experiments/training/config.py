@@ -155,6 +155,7 @@ def make_config(preset: str = "paper", **overrides: Any) -> TrainConfig:
 
 def _check_dataset(c: TrainConfig) -> None:
     """The dataset exists, opens, and matches the run's observation set and action mode."""
+    from prosthetic_grasp.env.hands import load_hand
     from prosthetic_grasp.env.observations import obs_set_size
 
     try:
@@ -167,11 +168,12 @@ def _check_dataset(c: TrainConfig) -> None:
         raise ConfigError(f"expert_dataset: {exc}") from None
     n_obs, n_act = dataset.observation_space.shape[0], dataset.action_space.shape[0]
     e = c.env
-    want_act = 1 if e.action_mode == "synergy" else 5
-    if n_obs != obs_set_size(e.obs_set) or n_act != want_act:
+    hand = load_hand(e.hand)
+    want_act, want_obs = 1 if e.action_mode == "synergy" else hand.n_fingers, obs_set_size(e.obs_set, hand.n_joints)
+    if n_obs != want_obs or n_act != want_act:
         raise ConfigError(
             f"expert_dataset {c.expert_dataset!r} holds {n_obs} observations and {n_act} actions; "
-            f"obs_set={e.obs_set} with action_mode={e.action_mode} needs {obs_set_size(e.obs_set)} and {want_act}"
+            f"obs_set={e.obs_set} with action_mode={e.action_mode} on hand {e.hand!r} needs {want_obs} and {want_act}"
         )
 
 

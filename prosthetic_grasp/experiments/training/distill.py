@@ -86,7 +86,7 @@ def student_options(teacher: RunPolicy, given: Mapping[str, Any]) -> EnvOptions:
     teacher cannot teach in it (not a state policy, or another action mode)."""
     if teacher.env_options.obs_set == "O6" or not isinstance(teacher, TrainedPolicy):
         raise ValueError("the teacher must be a state policy (O0-O5); this run is itself a camera student")
-    options = teacher.env_options.override(**{**given, "obs_set": given.get("obs_set", "O6")})
+    options = teacher.env_options.for_run(**{**given, "obs_set": given.get("obs_set", "O6")})
     if options.obs_set != "O6":
         raise ValueError(f"the student observes O6; got --obs-set {options.obs_set}")
     if options.image_size < MIN_IMAGE_SIZE:

@@ -28,6 +28,7 @@ from prosthetic_grasp.agent.normalization import ObservationNormalizer
 from prosthetic_grasp.agent.replay_buffer import ReplayBuffer, sample_mixed
 from prosthetic_grasp.agent.sac import SAC, SACSettings
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+from prosthetic_grasp.env.hands import load_hand
 from prosthetic_grasp.experiments.atomic_files import (
     atomic_write_bytes,
     atomic_write_csv,
@@ -79,9 +80,14 @@ def sac_settings(config: TrainConfig) -> SACSettings:
     return SACSettings(
         lr=config.lr, gamma=config.gamma, tau=config.tau, reward_scale=config.reward_scale, hidden=config.hidden,
         layers=config.layers, twin_q=config.twin_q, learn_alpha=config.learn_alpha,
-        target_entropy=config.target_entropy * (5 if config.env.action_mode == "fingers" else 1),
+        target_entropy=config.target_entropy * _n_actions(config),
         critic_layer_norm=config.critic_layer_norm, bf16=config.bf16, bc_weight=config.bc_weight,
     )  # fmt: skip
+
+
+def _n_actions(config: TrainConfig) -> int:
+    """The action's size: 1 for the synergy, one per finger of the run's hand otherwise."""
+    return 1 if config.env.action_mode == "synergy" else load_hand(config.env.hand).n_fingers
 
 
 @dataclass

@@ -1,0 +1,99 @@
+"""`prosthetic-grasp hand check PATH`: load a hand, check what the task needs of it, and report what it found."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+from prosthetic_grasp.env.hands import HandError, load_hand
+
+RESETS: int = 20  # start poses checked for contact with the table and the object
+
+
+def hand_report(hand: str, resets: int = RESETS) -> dict[str, Any]:
+    """What `hand` (a built-in name or a declaration's path) declares and how its model sits in the scene;
+    HandError when the declaration, the model or a start pose cannot work."""
+    spec = load_hand(hand)
+    env = ProstheticGraspEnv(hand=hand)
+    m, d = env.model, env.data
+    root = m.body(spec.root_body).id
+    in_hand = [g for g in range(m.ngeom) if int(m.body_rootid[m.geom_bodyid[g]]) == root]
+    worst: dict[str, float] = {"table": np.inf, "object": np.inf}
+    self_contacts = 0
+    for seed in range(resets):
+        env.reset(seed=seed)
+        for c in d.contact[: d.ncon]:
+            ours = [g in in_hand for g in (c.geom1, c.geom2)]
+            if all(ours):
+                self_contacts += 1
+            elif any(ours):
+                other = c.geom2 if ours[0] else c.geom1
+                name = "object" if other == env._object_geom else "table"
+                worst[name] = min(worst[name], float(c.dist))
+    for name, dist in worst.items():
+        if dist < 0:
+            raise HandError(f"hand {hand!r} starts inside the {name} ({-1000 * dist:.1f} mm deep) at a reset; move its "
+                            f"geometry, its grasp_offset or its initial_closure")  # fmt: skip
+    env.reset(seed=0)
+    palm = d.site_xpos[env._palm_site] - d.xpos[root]
+    ctrl = spec.closing_ctrl(m)
+    report = {
+        "hand": spec.name,
+        "declaration": str(spec.model_file.parent),
+        "model": str(spec.model_file),
+        "mass_kg": round(float(m.body_subtreemass[root]), 4),
+        "joints": [{"name": j, "range_rad": [round(float(v), 4) for v in m.joint(j).range]} for j in spec.joints],
+        "fingers": [
+            {"finger": f, "joint": j, "actuator": a, "open_rad": o, "closed_rad": c, "closing_ctrl": round(float(u), 4),
+             "force_range": [round(float(v), 3) for v in m.actuator(a).forcerange]}
+            for f, j, a, o, c, u in zip(
+                spec.fingers, spec.proximal_joints, spec.actuators, spec.open, spec.closed, ctrl, strict=True
+            )
+        ],  # fmt: skip
+        "couplings": len(env._couplings),
+        "held": [{"joint": h.joint, "actuator": h.actuator, "value_rad": h.value} for h in spec.held],
+        "palm_site": spec.palm_site,
+        "palm_site_offset_m": [round(float(v), 4) for v in palm],
+        "camera": spec.camera or None,
+        "observation_sizes": {s: int(np.prod(ProstheticGraspEnv(hand=hand, obs_set=s).observation_space.shape or ()))
+                              for s in ("O0", "O1", "O2", "O3", "O4", "O5")},  # fmt: skip
+        "actions": {"synergy": 1, "fingers": spec.n_fingers},
+        "resets_checked": resets,
+        "closest_to_table_m": round(worst["table"], 4) if np.isfinite(worst["table"]) else None,
+        "closest_to_object_m": round(worst["object"], 4) if np.isfinite(worst["object"]) else None,
+        "self_contacts_at_reset": self_contacts,
+        "closure_at_reset": round(env.closure(), 4),
+    }
+    if float(np.linalg.norm(palm)) > 1e-3:
+        away = 1000 * float(np.linalg.norm(palm))
+        raise HandError(f"hand {hand!r}: the palm site {spec.palm_site!r} is {away:.1f} mm from the root body's origin;"
+                        " put the root body's frame at the palm centre (docs/hands.md)")  # fmt: skip
+    env.close()
+    mujoco.mj_resetData(m, d)
+    return report
+
+
+def format_report(report: dict[str, Any]) -> str:
+    """The report as a few readable lines."""
+    lines = [f"hand {report['hand']}: {report['model']} ({report['mass_kg']} kg)",
+             f"  joints ({len(report['joints'])}): " + ", ".join(j["name"] for j in report["joints"])]  # fmt: skip
+    for f in report["fingers"]:
+        lines.append(f"  {f['finger']:<7} {f['joint']} open {f['open_rad']:g} closed {f['closed_rad']:g} rad, "
+                     f"servo {f['actuator']} ctrl {f['closing_ctrl']:g} at full close, "
+                     f"force {f['force_range']}")  # fmt: skip
+    held = ", ".join(f"{h['joint']} at {h['value_rad']:g} rad" for h in report["held"]) or "none"
+    sizes = ", ".join(f"{k} {v}" for k, v in report["observation_sizes"].items())
+    lines += [
+        f"  couplings {report['couplings']}, held: {held}",
+        f"  palm site {report['palm_site']}, camera {report['camera'] or 'none (no O6)'}",
+        f"  observations: {sizes}; actions: synergy 1, fingers {report['actions']['fingers']}",
+        f"  {report['resets_checked']} resets: closest to the table {report['closest_to_table_m']} m, to the object "
+        f"{report['closest_to_object_m']} m (None: no contact within margins), "
+        f"self contacts {report['self_contacts_at_reset']}",
+        f"  closure at reset {report['closure_at_reset']}",
+        "ok",
+    ]  # fmt: skip
+    return "\n".join(lines)

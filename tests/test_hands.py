@@ -1,0 +1,105 @@
+"""The hand interface: hands declared once (env/hands.py), the authors' hand, a third hand, and bad hands."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from prosthetic_grasp.cli import main
+from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+from prosthetic_grasp.env.hands import HANDS_DIR, HandError, build_model, compose_scene, load_hand
+from prosthetic_grasp.env.options import EnvOptionError, EnvOptions
+from prosthetic_grasp.expert.scripted_expert import ScriptedExpert
+from tests.test_training import TINY_FLAGS
+
+THREE = str(Path(__file__).parent / "data" / "three_finger" / "hand.toml")
+
+
+def _episode(env: ProstheticGraspEnv, seed: int, expert: ScriptedExpert) -> dict:
+    obs, info = env.reset(seed=seed)
+    while True:
+        obs, _, terminated, truncated, info = env.step(expert.act(info))
+        if terminated or truncated:
+            return info
+
+
+def test_the_default_hand_is_ours_and_its_declaration_matches_its_model():
+    assert EnvOptions().hand == "ours"
+    hand = load_hand("ours")
+    m = ProstheticGraspEnv().model
+    hinges = [m.joint(i).name for i in range(m.njnt) if m.jnt_type[i] == 3]
+    assert tuple(hinges) == hand.joints and len(hand.fingers) == 5
+    np.testing.assert_allclose(hand.closing_ctrl(m), [1, 1, 1, 1, -0.57 / 1.57])
+    assert compose_scene(hand) == compose_scene(load_hand("ours"))  # composed once, the same every time
+
+
+def test_authors_hand_has_the_papers_sizes_and_its_own_servos():
+    env = ProstheticGraspEnv(hand="authors")
+    hand, m = env.hand, env.model
+    assert hand.joints[:2] == ("PPJ", "PDJ") and env.observation_space.shape == (52,)
+    assert ProstheticGraspEnv(hand="authors", action_mode="fingers").action_space.shape == (5,)
+    # kv 50, force +-1 on the fingers; the thumb proximal geared -1 with force +-2: it closes on a positive control
+    np.testing.assert_allclose(m.actuator("A_index_proximal").gainprm[0], 50)
+    np.testing.assert_allclose(m.actuator("A_thumb_proximal").forcerange, [-2, 2])
+    np.testing.assert_allclose(hand.closing_ctrl(m)[-1], 0.57 / 1.57)
+    obs, info = env.reset(seed=0)
+    assert info["closure"] == pytest.approx(0.5)
+    d = env.data
+    # the thumb's distal joint follows the authors' coupling TPJ = 0.9 TDJ
+    assert d.qpos[m.joint("TDJ").qposadr[0]] == pytest.approx(d.qpos[m.joint("TPJ").qposadr[0]] / 0.9)
+    assert d.qpos[m.joint("TCJ").qposadr[0]] == pytest.approx(1.05)
+
+
+def test_the_fully_open_expert_grasps_with_the_authors_hand():
+    env = ProstheticGraspEnv(hand="authors")
+    wins = [_episode(env, 3_000 + s, ScriptedExpert.preset("open"))["is_success"] for s in range(4)]
+    assert sum(wins) >= 3, wins
+
+
+def test_a_third_hand_is_two_files_and_trains_through_the_same_commands(tmp_path):
+    env = ProstheticGraspEnv(hand=THREE)
+    assert env.observation_space.shape == (6 + 14 + 6 + 12 + 4,)  # O0 of a 6-joint hand
+    assert ProstheticGraspEnv(hand=THREE, action_mode="fingers").action_space.shape == (3,)
+    run = tmp_path / "tri"
+    assert main(["train", "--no-progress", "--seed", "0", *TINY_FLAGS, "--hand", THREE, "--out", str(run)]) == 0
+    config = json.loads((run / "config.json").read_text())
+    assert config["env"]["hand"] == THREE
+    assert main(["evaluate", str(run), "--episodes", "2", "--json"]) == 0
+    assert main(["evaluate", str(run), "--episodes", "2", "--hand", "ours"]) == 2  # another hand: refused
+    assert main(["hand", "check", THREE]) == 0
+
+
+def test_unknown_hands_and_broken_declarations_fail_in_one_line(tmp_path, capsys):
+    with pytest.raises(EnvOptionError, match="unknown hand 'nope'; choose ours, authors") as err:
+        EnvOptions(hand="nope")
+    assert err.value.option == "hand"
+    broken = tmp_path / "hand.toml"
+    ours = HANDS_DIR / "ours"
+    text = (ours / "hand.toml").read_text().replace('model = "hand.xml"', f'model = "{ours}/hand.xml"')
+    broken.write_text(text.replace('"index_act"', '"index_servo"'))
+    with pytest.raises(HandError, match="no actuator named 'index_servo'"):
+        load_hand(str(broken))
+    broken.write_text(text.replace('palm_site = "palm_centre"\n', ""))
+    with pytest.raises(HandError, match="lacks palm_site"):
+        load_hand(str(broken))
+    (tmp_path / "notxml.xml").write_text("this is not a model")
+    broken.write_text(text.replace(f'model = "{ours}/hand.xml"', 'model = "notxml.xml"'))
+    with pytest.raises(HandError, match="is not XML"):
+        load_hand(str(broken))
+    assert main(["hand", "check", str(tmp_path / "missing.toml")]) == 2
+    assert "unknown hand" in capsys.readouterr().err
+    assert main(["rollout", "--hand", "nope", "--episodes", "1"]) == 2
+    assert "unknown hand 'nope'" in capsys.readouterr().err
+
+
+def test_build_model_names_what_mujoco_refused(tmp_path):
+    bad = '<mujoco><worldbody><body name="hand"><geom type="nosuch"/></body></worldbody></mujoco>'
+    (tmp_path / "bad.xml").write_text(bad)
+    text = (HANDS_DIR / "ours" / "hand.toml").read_text().replace('model = "hand.xml"', 'model = "bad.xml"')
+    (tmp_path / "hand.toml").write_text(text)
+    with pytest.raises(HandError, match="does not compile in the scene"):
+        load_hand(str(tmp_path / "hand.toml"))
+    assert build_model(load_hand("ours")).njnt == 13
