@@ -331,6 +331,9 @@ def _experiment_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--reaches", default=None, metavar="DIR",
                    help="human-loso: a directory of recordings in the shipped format (default: the shipped 512)")
     p.add_argument("--subjects", default=None, help="human-loso: the subjects taking part, e.g. 01,02,03 (default all)")
+    p.add_argument("--hand", default=None,
+                   help="the hand of every trial: ours (default), authors or a hand.toml (docs/hands.md); "
+                   "the authors' hand needs --set expert=open")  # fmt: skip
     p.add_argument("--out", default=None, help="experiment directory (default runs/<name>)")
     p.add_argument("--episodes", type=_positive_int, default=None, help="budget per trial in agent episodes")
     p.add_argument("--frames", type=_positive_int, default=None, help="budget per trial in agent frames")
@@ -356,6 +359,11 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         base["frames"] = args.frames
     elif args.episodes is not None:
         base["episodes"] = args.episodes
+    if args.hand is not None:
+        try:
+            base["hand"] = EnvOptions(hand=args.hand).hand
+        except ValueError as exc:
+            raise UsageError(_flag_message(exc)) from None
     for flag in ("reaches", "subjects"):
         if getattr(args, flag) is not None:
             if args.name != "human-loso":

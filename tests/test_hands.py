@@ -92,6 +92,7 @@ def test_unknown_hands_and_broken_declarations_fail_in_one_line(tmp_path, capsys
     assert main(["hand", "check", str(tmp_path / "missing.toml")]) == 2
     assert "unknown hand" in capsys.readouterr().err
     assert main(["rollout", "--hand", "nope", "--episodes", "1"]) == 2
+    assert main(["experiment", "fig4a", "--hand", "nope", "--seeds", "1", "--out", str(tmp_path / "x")]) == 2
     assert "unknown hand 'nope'" in capsys.readouterr().err
 
 

@@ -120,6 +120,12 @@ class ProstheticGraspEnv(gym.Env):
     when the stretched recording and a 0.4 s hold have ended (`episode_steps`, at most `max_episode_steps`).
     `info["is_success"]` is true when the episode earned reward and the object is still lifted.
 
+    ## Hands
+    `hand` (an option) chooses the hand: "ours" (the default, the project's HAPTIX-layout hand), "authors" (the
+    paper authors' model and meshes) or a path to a hand declaration (env/hands.py, docs/hands.md). The
+    sizes above are those of the paper's 11-joint hands; with another hand, position and velocity hold its
+    joints, the per-finger action one command per finger, and "sensed" twice its joints plus 10.
+
     ## Arguments
     `options`, an `EnvOptions` (env/options.py: each setting with its default, unit and allowed values),
     and any of its fields as keywords on top (`gym.make("ProstheticGrasp-v0", obs_set="O1")`; lists are
