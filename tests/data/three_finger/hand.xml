@@ -15,7 +15,7 @@
       <freejoint name="tri_free"/>
       <geom name="tri_palm" type="box" size="0.01 0.03 0.03" mass="0.25"/>
       <site name="tri_palm_centre" pos="0 0 0" size="0.004"/>
-      <body name="f1_proximal" pos="0.012 -0.028 0.015">
+      <body name="f1_proximal" pos="0.012 -0.02 0.015">
         <joint name="f1_proximal" range="0 1.57"/>
         <geom type="capsule" fromto="0 0 0 0 -0.035 0" size="0.009"/>
         <body name="f1_distal" pos="0 -0.035 0">
@@ -23,7 +23,7 @@
           <geom type="capsule" fromto="0 0 0 0 -0.035 0" size="0.008"/>
         </body>
       </body>
-      <body name="f2_proximal" pos="0.012 -0.028 -0.015">
+      <body name="f2_proximal" pos="0.012 -0.02 -0.015">
         <joint name="f2_proximal" range="0 1.57"/>
         <geom type="capsule" fromto="0 0 0 0 -0.035 0" size="0.009"/>
         <body name="f2_distal" pos="0 -0.035 0">
@@ -31,7 +31,7 @@
           <geom type="capsule" fromto="0 0 0 0 -0.035 0" size="0.008"/>
         </body>
       </body>
-      <body name="t_proximal" pos="0.012 0.028 0">
+      <body name="t_proximal" pos="0.012 0.02 0">
         <joint name="t_proximal" axis="0 0 -1" range="0 1.57"/>
         <geom type="capsule" fromto="0 0 0 0 0.035 0" size="0.009"/>
         <body name="t_distal" pos="0 0.035 0">
