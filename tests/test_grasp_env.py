@@ -272,3 +272,15 @@ def test_the_palm_camera_looks_at_the_object_and_changes_no_physics():
     assert reddish(watched.render()) > 0.8
     with pytest.raises(ValueError, match="unknown camera 'wrist'; the scene has overview, top, palm"):
         ProstheticGraspEnv(camera="wrist")
+
+
+def test_a_pickle_from_before_the_camera_families_continues():
+    env = ProstheticGraspEnv()
+    obs, info = env.reset(seed=5)
+    state = pickle.loads(pickle.dumps(env.__getstate__()))  # a copy: nothing shared with env
+    for name in ("light_intensity", "object_color", "table_color", "image_noise", "camera_shift", "camera_tilt"):
+        del state["world"][name]  # a 0.4 trial checkpoint's environment had no such draws
+    old = ProstheticGraspEnv.__new__(ProstheticGraspEnv)
+    old.__setstate__(state)
+    action = ScriptedExpert()(obs, info)
+    np.testing.assert_array_equal(old.step(action)[0], env.step(action)[0])

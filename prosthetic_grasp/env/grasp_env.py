@@ -574,6 +574,8 @@ class ProstheticGraspEnv(gym.Env):
         defaults: dict[str, Any] = {"pixels": False, "palm_camera": None, "_layouts": {}}  # (absent from 0.4 pickles)
         self.__dict__.update({**defaults, **state})
         self.reaches = self.options.human_reaches()
+        # A pickle from before a randomization family existed lacks its draw: off (None), as it was then.
+        self.world = {**dict.fromkeys(self.randomization.sample_names()), **self.world}
         if physics is not None:  # (a pickle of prosthetic-grasp 0.3 and before holds the model and data)
             self.hand = load_hand(self.options.hand)
             self._sizes = element_sizes(self.hand.n_joints)

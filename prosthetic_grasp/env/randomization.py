@@ -191,6 +191,11 @@ class DomainRandomization:
             raise ValueError(f"unknown randomization option {unknown[0]!r}; choose from {', '.join(sorted(known))}")
         return cls(**values)
 
+    @staticmethod
+    def sample_names() -> tuple[str, ...]:
+        """The keys of every `sample`: one per option."""
+        return tuple(f.name for f in fields(DomainRandomization))
+
     def sample(self, rngs: dict[str, np.random.Generator]) -> dict[str, Any]:
         """One draw of every option (None where off), each from its own stream in `rngs`."""
         out: dict[str, Any] = {}
