@@ -106,3 +106,20 @@ def test_build_model_names_what_mujoco_refused(tmp_path):
     with pytest.raises(HandError, match="does not compile in the scene"):
         load_hand(str(tmp_path / "hand.toml"))
     assert build_model(load_hand("ours")).njnt == 13
+
+
+def test_the_palm_site_must_be_at_the_root_bodys_origin(tmp_path):
+    ours = HANDS_DIR / "ours"
+    (tmp_path / "hand.xml").write_text((ours / "hand.xml").read_text().replace(
+        '<site name="palm_centre" pos="0 0 0"/>', '<site name="palm_centre" pos="0.01 0 0"/>'))
+    (tmp_path / "hand.toml").write_text((ours / "hand.toml").read_text())
+    with pytest.raises(HandError, match="is 10.0 mm from the root body's origin"):
+        load_hand(str(tmp_path / "hand.toml"))
+
+
+def test_camera_randomization_leaves_the_scene_cameras_of_a_hand_without_a_palm_camera():
+    env = ProstheticGraspEnv(hand=THREE, randomization={"camera_shift": [0.005, 0.01], "camera_tilt": [0.1, 0.2]})
+    before = env.model.cam_pos.copy(), env.model.cam_quat.copy()
+    env.reset(seed=0)
+    np.testing.assert_array_equal(env.model.cam_pos, before[0])
+    np.testing.assert_array_equal(env.model.cam_quat, before[1])

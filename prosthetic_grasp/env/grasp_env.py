@@ -12,7 +12,7 @@ import numpy as np
 from gymnasium import spaces
 
 from prosthetic_grasp.env import scene_constants as sc
-from prosthetic_grasp.env.hands import HandSpec, build_model, load_hand
+from prosthetic_grasp.env.hands import HandSpec, build_model, joint_couplings, load_hand
 from prosthetic_grasp.env.human_reaches import HumanReach
 from prosthetic_grasp.env.observations import (
     ELEMENT_BOUNDS,
@@ -217,7 +217,8 @@ class ProstheticGraspEnv(gym.Env):
     def _read_model_indices(self) -> None:
         m, hand = self.model, self.hand
         jnt = [m.joint(n).id for n in hand.joints]
-        hand_free = next(j for j in range(m.njnt) if m.jnt_bodyid[j] == m.body(hand.root_body).id)
+        self._hand_body = root = m.body(hand.root_body).id
+        hand_free = int(m.body_jntadr[root])  # its free joint, the only joint a free body has (hands.check_model)
         obj_free = m.joint(sc.OBJECT_FREE_JOINT).id
         self._hand_qadr = int(m.jnt_qposadr[hand_free])
         self._obj_qadr = int(m.jnt_qposadr[obj_free])
@@ -232,14 +233,13 @@ class ProstheticGraspEnv(gym.Env):
         self._proximal_open = np.array(hand.open)
         self._inv_proximal_span = 1.0 / (np.array(hand.closed) - self._proximal_open)
         self._closing_speed = hand.closing_ctrl(m)
-        self._couplings = _couplings(m, hand)
+        self._couplings = joint_couplings(m, hand)
         first = m.actuator(hand.actuators[0]).id
         self._act_slice = slice(first, first + hand.n_fingers)
         self._held = [(int(m.jnt_qposadr[m.joint(h.joint).id]), m.actuator(h.actuator).id, h.value) for h in hand.held]
         self._mocap_id = int(m.body_mocapid[m.body(sc.HAND_MOCAP_BODY).id])
         self._palm_site = m.site(hand.palm_site).id
         self._object_geom = m.geom(sc.OBJECT_GEOM).id
-        self._hand_body = m.body(hand.root_body).id
         self._object_body = m.body(sc.OBJECT_BODY).id
         self._object_defaults = ObjectDefaults.read(m, self._object_geom, self._object_body)
         self._materials = (m.material(sc.OBJECT_MATERIAL).id, m.material(sc.TABLE_MATERIAL).id)
@@ -596,22 +596,3 @@ class ProstheticGraspEnv(gym.Env):
     def _divergence_warnings(self) -> int:
         return sum(stat.number for stat in self._divergence_stats)
 
-
-def _couplings(model: mujoco.MjModel, hand: HandSpec) -> list[tuple[int, int, np.ndarray, bool]]:
-    """(target qpos address, source qpos address, polynomial, inverse) of each joint equality that ties a
-    joint to a finger's driven joint: q1 = c0 + c1 q2 + ... + c4 q2^4 (MuJoCo's polycoef; a driven joint1 is
-    solved for q2, which needs a linear polynomial)."""
-    driven = {model.joint(name).id for name in hand.proximal_joints}
-    couplings = []
-    for e in range(model.neq):
-        if int(model.eq_type[e]) != int(mujoco.mjtEq.mjEQ_JOINT) or model.eq_obj2id[e] < 0:
-            continue
-        j1, j2 = int(model.eq_obj1id[e]), int(model.eq_obj2id[e])
-        poly = model.eq_data[e, :5].copy()
-        if j2 in driven and j1 not in driven:
-            couplings.append((int(model.jnt_qposadr[j1]), int(model.jnt_qposadr[j2]), poly, False))
-        elif j1 in driven and j2 not in driven:
-            if poly[1] == 0 or np.any(poly[2:] != 0):
-                raise ValueError(f"joint coupling {model.equality(e).name!r} of hand {hand.name!r} must be linear")
-            couplings.append((int(model.jnt_qposadr[j2]), int(model.jnt_qposadr[j1]), poly, True))
-    return couplings

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from typing import Any
 
-import mujoco
 import numpy as np
 
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.env.hands import HandError, load_hand
+from prosthetic_grasp.env.observations import OBS_SETS, obs_set_size
 
 RESETS: int = 20  # start poses checked for contact with the table and the object
 
@@ -20,6 +20,9 @@ def hand_report(hand: str, resets: int = RESETS) -> dict[str, Any]:
     env = ProstheticGraspEnv(hand=hand)
     m, d = env.model, env.data
     root = m.body(spec.root_body).id
+    env.reset(seed=0)
+    palm = d.site_xpos[env._palm_site] - d.xpos[root]
+    closure_at_reset = env.closure()
     in_hand = [g for g in range(m.ngeom) if int(m.body_rootid[m.geom_bodyid[g]]) == root]
     worst: dict[str, float] = {"table": np.inf, "object": np.inf}
     self_contacts = 0
@@ -37,8 +40,6 @@ def hand_report(hand: str, resets: int = RESETS) -> dict[str, Any]:
         if dist < 0:
             raise HandError(f"hand {hand!r} starts inside the {name} ({-1000 * dist:.1f} mm deep) at a reset; move its "
                             f"geometry, its grasp_offset or its initial_closure")  # fmt: skip
-    env.reset(seed=0)
-    palm = d.site_xpos[env._palm_site] - d.xpos[root]
     ctrl = spec.closing_ctrl(m)
     report = {
         "hand": spec.name,
@@ -58,21 +59,15 @@ def hand_report(hand: str, resets: int = RESETS) -> dict[str, Any]:
         "palm_site": spec.palm_site,
         "palm_site_offset_m": [round(float(v), 4) for v in palm],
         "camera": spec.camera or None,
-        "observation_sizes": {s: int(np.prod(ProstheticGraspEnv(hand=hand, obs_set=s).observation_space.shape or ()))
-                              for s in ("O0", "O1", "O2", "O3", "O4", "O5")},  # fmt: skip
+        "observation_sizes": {s: obs_set_size(s, spec.n_joints) for s in OBS_SETS},
         "actions": {"synergy": 1, "fingers": spec.n_fingers},
         "resets_checked": resets,
         "closest_to_table_m": round(worst["table"], 4) if np.isfinite(worst["table"]) else None,
         "closest_to_object_m": round(worst["object"], 4) if np.isfinite(worst["object"]) else None,
         "self_contacts_at_reset": self_contacts,
-        "closure_at_reset": round(env.closure(), 4),
+        "closure_at_reset": round(closure_at_reset, 4),
     }
-    if float(np.linalg.norm(palm)) > 1e-3:
-        away = 1000 * float(np.linalg.norm(palm))
-        raise HandError(f"hand {hand!r}: the palm site {spec.palm_site!r} is {away:.1f} mm from the root body's origin;"
-                        " put the root body's frame at the palm centre (docs/hands.md)")  # fmt: skip
     env.close()
-    mujoco.mj_resetData(m, d)
     return report
 
 

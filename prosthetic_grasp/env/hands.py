@@ -100,8 +100,7 @@ class HandSpec:
         """Each finger servo's control at full closing command: its joint's range per `full_stroke_time`,
         divided by the actuator's gear (a geared -1 servo closes a negative-going joint with a positive speed)."""
         gear = np.array([model.actuator(a).gear[0] for a in self.actuators])
-        speed = (np.array(self.closed) - np.array(self.open)) / self.full_stroke_time
-        return speed if np.all(gear == 1.0) else speed / gear
+        return (np.array(self.closed) - np.array(self.open)) / self.full_stroke_time / gear
 
 
 def hand_choices() -> str:
@@ -260,6 +259,12 @@ def check_model(spec: HandSpec, model: mujoco.MjModel) -> None:
     site = lookup("site", spec.palm_site)
     if not in_hand(int(site.bodyid[0])):
         raise HandError(f"{where}: the palm site {spec.palm_site!r} is not on the hand")
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    away = 1000 * float(np.linalg.norm(data.site_xpos[site.id] - data.xpos[root.id]))
+    if away > 1.0:
+        raise HandError(f"{where}: the palm site {spec.palm_site!r} is {away:.1f} mm from the root body's origin; "
+                        "put the root body's frame at the palm centre (docs/hands.md)")  # fmt: skip
     if spec.camera and not in_hand(int(lookup("camera", spec.camera).bodyid[0])):
         raise HandError(f"{where}: the camera {spec.camera!r} is not on the hand")
     for name in spec.joints:
@@ -289,3 +294,30 @@ def check_model(spec: HandSpec, model: mujoco.MjModel) -> None:
         joint, act = lookup("joint", held.joint), lookup("actuator", held.actuator)
         if act.trnid[0] != joint.id:
             raise HandError(f"{where}: held actuator {held.actuator!r} must drive joint {held.joint!r}")
+    joint_couplings(model, spec)
+
+
+Coupling = tuple[int, int, np.ndarray, bool]
+"""(target qpos address, source qpos address, MuJoCo's polycoef c0..c4, inverse): see `joint_couplings`."""
+
+
+def joint_couplings(model: mujoco.MjModel, spec: HandSpec) -> list[Coupling]:
+    """Each joint equality that ties a joint to a finger's driven joint: q1 = c0 + c1 q2 + ... + c4 q2^4 sets
+    joint1 from a driven joint2; a driven joint1 is solved for joint2 (inverse), which needs a linear
+    polynomial, or HandError."""
+    driven = {model.joint(name).id for name in spec.proximal_joints}
+    couplings = []
+    for e in range(model.neq):
+        if int(model.eq_type[e]) != int(mujoco.mjtEq.mjEQ_JOINT) or model.eq_obj2id[e] < 0:
+            continue
+        j1, j2 = int(model.eq_obj1id[e]), int(model.eq_obj2id[e])
+        poly = model.eq_data[e, :5].copy()
+        if j2 in driven and j1 not in driven:
+            couplings.append((int(model.jnt_qposadr[j1]), int(model.jnt_qposadr[j2]), poly, False))
+        elif j1 in driven and j2 not in driven:
+            if poly[1] == 0 or np.any(poly[2:] != 0):
+                name = model.equality(e).name
+                raise HandError(f"hand model {spec.model_file}: coupling {name!r} ties a driven joint1 to its "
+                                "joint2, so it must be linear (polycoef c0 c1 0 0 0, c1 != 0)")  # fmt: skip
+            couplings.append((int(model.jnt_qposadr[j2]), int(model.jnt_qposadr[j1]), poly, True))
+    return couplings

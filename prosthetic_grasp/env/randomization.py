@@ -360,6 +360,7 @@ class AppearanceDefaults:
 
     @classmethod
     def read(cls, model: mujoco.MjModel, object_material: int, table_material: int, camera: int) -> AppearanceDefaults:
+        """`camera` -1: the hand has no palm camera, and the camera fields go unused (`apply_appearance`)."""
         return cls(model.light_diffuse.copy(), model.mat_rgba[object_material].copy(),
                    model.mat_rgba[table_material].copy(), model.mat_texrepeat[table_material].copy(),
                    model.cam_pos[camera].copy(), model.cam_quat[camera].copy())  # fmt: skip
@@ -378,6 +379,8 @@ def apply_appearance(model: mujoco.MjModel, object_material: int, table_material
         model.mat_rgba[table_material, :3] = defaults.table_rgba[:3] * np.asarray(sample["table_color"])
     pattern = sample["table_pattern"]
     model.mat_texrepeat[table_material] = defaults.table_texrepeat if pattern is None else (pattern, pattern)
+    if camera < 0:  # a hand without a palm camera: no mounting to move (and cam_pos[-1] is a scene camera)
+        return
     shift = sample["camera_shift"]
     model.cam_pos[camera] = defaults.camera_pos + (0.0 if shift is None else np.asarray(shift))
     quat = defaults.camera_quat.copy()
