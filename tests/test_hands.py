@@ -66,9 +66,10 @@ def test_a_third_hand_is_two_files_and_trains_through_the_same_commands(tmp_path
     wins = [_episode(env, 5_000 + s, ScriptedExpert())["is_success"] for s in range(3)]
     assert sum(wins) >= 2, wins  # the paper's expert grasps with it (50 of 50 measured)
     run = tmp_path / "tri"
-    assert main(["train", "--no-progress", "--seed", "0", *TINY_FLAGS, "--hand", THREE, "--out", str(run)]) == 0
+    assert main(["train", "--no-progress", "--seed", "0", *TINY_FLAGS, "--frames", "2000", "--hand", THREE,
+                 "--out", str(run)]) == 0  # fmt: skip
     config = json.loads((run / "config.json").read_text())
-    assert config["env"]["hand"] == THREE
+    assert config["env"]["hand"] == THREE and config["frames"] == 2000
     assert main(["evaluate", str(run), "--episodes", "2", "--json"]) == 0
     assert main(["evaluate", str(run), "--episodes", "2", "--hand", "ours"]) == 2  # another hand: refused
     assert main(["hand", "check", THREE]) == 0
