@@ -284,3 +284,21 @@ def test_a_pickle_from_before_the_camera_families_continues():
     old.__setstate__(state)
     action = ScriptedExpert()(obs, info)
     np.testing.assert_array_equal(old.step(action)[0], env.step(action)[0])
+
+
+def test_a_pickle_of_0_3_holding_its_model_and_data_continues_and_resets():
+    """0.3 pickled the whole environment, model and data included, without what hands and the appearance
+    families added (checked against a real 0.3 pickle: these eight attributes are all it lacks)."""
+    env = ProstheticGraspEnv()
+    obs, info = env.reset(seed=5)
+    state = {k: v for k, v in env.__dict__.items() if k not in ("_renderer", "_divergence_stats")}
+    state = pickle.loads(pickle.dumps(state))  # a copy: nothing shared with env
+    for name in ("_appearance", "_appearance_changed", "_couplings", "_held", "_materials", "_palm_camera_id",
+                 "_sizes", "hand"):  # fmt: skip
+        del state[name]
+    old = ProstheticGraspEnv.__new__(ProstheticGraspEnv)
+    old.__setstate__(state)
+    expert = ScriptedExpert()
+    np.testing.assert_array_equal(old.step(expert(obs, info))[0], env.step(expert(obs, info))[0])
+    (a, _), (b, _) = old.reset(seed=9), env.reset(seed=9)
+    np.testing.assert_array_equal(a, b)

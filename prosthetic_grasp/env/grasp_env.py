@@ -233,25 +233,32 @@ class ProstheticGraspEnv(gym.Env):
         self._proximal_open = np.array(hand.open)
         self._inv_proximal_span = 1.0 / (np.array(hand.closed) - self._proximal_open)
         self._closing_speed = hand.closing_ctrl(m)
-        self._couplings = joint_couplings(m, hand)
         first = m.actuator(hand.actuators[0]).id
         self._act_slice = slice(first, first + hand.n_fingers)
-        self._held = [(int(m.jnt_qposadr[m.joint(h.joint).id]), m.actuator(h.actuator).id, h.value) for h in hand.held]
         self._mocap_id = int(m.body_mocapid[m.body(sc.HAND_MOCAP_BODY).id])
         self._palm_site = m.site(hand.palm_site).id
         self._object_geom = m.geom(sc.OBJECT_GEOM).id
         self._object_body = m.body(sc.OBJECT_BODY).id
         self._object_defaults = ObjectDefaults.read(m, self._object_geom, self._object_body)
-        self._materials = (m.material(sc.OBJECT_MATERIAL).id, m.material(sc.TABLE_MATERIAL).id)
-        self._palm_camera_id = m.camera(hand.camera).id if hand.camera else -1
-        self._appearance = AppearanceDefaults.read(m, *self._materials, self._palm_camera_id)
+        self._read_hand_indices()
         self._act_gain = m.actuator_gainprm[self._act_slice, 0].copy()
         self._act_force = m.actuator_forcerange[self._act_slice].copy()
         self._n_substeps = sc.N_SUBSTEPS
-        self._appearance_changed = False
         self._watch_divergence()
         if not math.isclose(m.opt.timestep, sc.PHYSICS_TIMESTEP):
             raise RuntimeError(f"scene timestep {m.opt.timestep} differs from {sc.PHYSICS_TIMESTEP}")
+
+    def _read_hand_indices(self) -> None:
+        """What 0.4 added to the model reads (hand couplings and held joints, appearance): also filled in for
+        a 0.3 pickle, whose own model and data it reads."""
+        m, hand = self.model, self.hand
+        self._couplings = joint_couplings(m, hand)
+        self._held = [(int(m.jnt_qposadr[m.joint(h.joint).id]), m.actuator(h.actuator).id, h.value) for h in hand.held]
+        self._materials = (m.material(sc.OBJECT_MATERIAL).id, m.material(sc.TABLE_MATERIAL).id)
+        cameras = [m.camera(i).name for i in range(m.ncam)]  # (a 0.3 model has no palm camera)
+        self._palm_camera_id = cameras.index(hand.camera) if hand.camera in cameras else -1
+        self._appearance = AppearanceDefaults.read(m, *self._materials, self._palm_camera_id)
+        self._appearance_changed = False
 
     # ----------------------------------------------------------------------------------------------
     def step(self, action: np.ndarray) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
@@ -576,9 +583,11 @@ class ProstheticGraspEnv(gym.Env):
         self.reaches = self.options.human_reaches()
         # A pickle from before a randomization family existed lacks its draw: off (None), as it was then.
         self.world = {**dict.fromkeys(self.randomization.sample_names()), **self.world}
-        if physics is not None:  # (a pickle of prosthetic-grasp 0.3 and before holds the model and data)
-            self.hand = load_hand(self.options.hand)
-            self._sizes = element_sizes(self.hand.n_joints)
+        self.hand = load_hand(self.options.hand)
+        self._sizes = element_sizes(self.hand.n_joints)
+        if physics is None:  # a pickle of prosthetic-grasp 0.3 holds its own (maybe randomized) model and data
+            self._read_hand_indices()
+        else:
             self.model = build_model(self.hand)
             self.data = mujoco.MjData(self.model)
             self._read_model_indices()
