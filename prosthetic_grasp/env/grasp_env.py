@@ -12,7 +12,8 @@ import numpy as np
 from gymnasium import spaces
 
 from prosthetic_grasp.env import scene_constants as sc
-from prosthetic_grasp.env.hands import HandSpec, build_model, joint_couplings, load_hand
+from prosthetic_grasp.env.carry import CompliantCarry
+from prosthetic_grasp.env.hands import CARRY_WELD, HandSpec, build_model, joint_couplings, load_hand
 from prosthetic_grasp.env.human_reaches import HumanReach
 from prosthetic_grasp.env.observations import (
     ELEMENT_BOUNDS,
@@ -170,7 +171,7 @@ class ProstheticGraspEnv(gym.Env):
 
         self.hand: HandSpec = load_hand(options.hand)
         self._sizes = element_sizes(self.hand.n_joints)
-        self.model = build_model(self.hand)
+        self.model = build_model(self.hand, options.arm_impedance())
         self.data = mujoco.MjData(self.model)
         cameras = [self.model.camera(i).name for i in range(self.model.ncam)]
         if camera not in cameras:
@@ -244,6 +245,8 @@ class ProstheticGraspEnv(gym.Env):
         self._act_gain = m.actuator_gainprm[self._act_slice, 0].copy()
         self._act_force = m.actuator_forcerange[self._act_slice].copy()
         self._n_substeps = sc.N_SUBSTEPS
+        impedance = self.options.arm_impedance()
+        self._carry = None if impedance is None else CompliantCarry(m, root, m.equality(CARRY_WELD).id, impedance)
         self._watch_divergence()
         if not math.isclose(m.opt.timestep, sc.PHYSICS_TIMESTEP):
             raise RuntimeError(f"scene timestep {m.opt.timestep} differs from {sc.PHYSICS_TIMESTEP}")
@@ -268,11 +271,17 @@ class ProstheticGraspEnv(gym.Env):
         command = self._validate_action(action)
         d = self.data
         d.ctrl[self._act_slice] = command * self._closing_speed
-        d.mocap_pos[self._mocap_id] = self.transport.step()
-        if isinstance(self.transport, PathTransport) and self.reaches:  # a recorded reach turns the hand
-            d.mocap_quat[self._mocap_id] = self.transport.quat
         warnings_before = self._divergence_warnings()
-        mujoco.mj_step(self.model, d, nstep=self._n_substeps)
+        carry = self._carry
+        if carry is None:
+            self._move_wrist()
+            mujoco.mj_step(self.model, d, nstep=self._n_substeps)
+        else:  # the compliant arm pulls the hand towards the wrist pose as it moves
+            mocap = self._mocap_id
+            start = (d.mocap_pos[mocap].copy(), d.mocap_quat[mocap].copy())
+            self._move_wrist()
+            carry.command(d, start, (d.mocap_pos[mocap], d.mocap_quat[mocap]), sc.CONTROL_TIMESTEP)
+            mujoco.mj_step(self.model, d, nstep=self._n_substeps)
         if self._divergence_warnings() != warnings_before:
             raise PhysicsDivergenceError(
                 "MuJoCo found NaN, infinite or huge positions, velocities or accelerations in control step"
@@ -290,6 +299,14 @@ class ProstheticGraspEnv(gym.Env):
         truncated = bool(self._steps >= self.episode_steps and not terminated)
         obs, info = self._observe(lift)
         return obs, reward, terminated, truncated, info
+
+    def _move_wrist(self) -> None:
+        """The human's wrist (the mocap body) to the transport's next pose."""
+        assert self.transport is not None
+        d = self.data
+        d.mocap_pos[self._mocap_id] = self.transport.step()
+        if isinstance(self.transport, PathTransport) and self.reaches:  # a recorded reach turns the hand
+            d.mocap_quat[self._mocap_id] = self.transport.quat
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Sample a new reach and put the hand, half closed, at its start."""
@@ -314,6 +331,8 @@ class ProstheticGraspEnv(gym.Env):
         d.qpos[self._obj_qadr : self._obj_qadr + 3] = (0.0, 0.0, self._rest_height)
         d.qpos[self._obj_qadr + 3 : self._obj_qadr + 7] = facing
         self._set_hand_closure(self.hand.initial_closure)
+        if self._carry is not None:
+            self._carry.reset()
         mujoco.mj_forward(m, d)
         self._steps = 0
         self._episode_return = 0.0
@@ -578,22 +597,25 @@ class ProstheticGraspEnv(gym.Env):
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         physics = state.pop("_physics", None)
-        defaults: dict[str, Any] = {"pixels": False, "palm_camera": None, "_layouts": {}}  # (absent from 0.4 pickles)
+        defaults: dict[str, Any] = {"pixels": False, "palm_camera": None, "_layouts": {}, "_carry": None}  # (0.4 lacks)
         self.__dict__.update({**defaults, **state})
         self.reaches = self.options.human_reaches()
         # A pickle from before a randomization family existed lacks its draw: off (None), as it was then.
         self.world = {**dict.fromkeys(self.randomization.sample_names()), **self.world}
         self.hand = load_hand(self.options.hand)
         self._sizes = element_sizes(self.hand.n_joints)
+        carry = self._carry  # (its wrist velocity; the model it changed is rebuilt below)
         if physics is None:  # a pickle of prosthetic-grasp 0.3 holds its own (maybe randomized) model and data
             self._read_hand_indices()
         else:
-            self.model = build_model(self.hand)
+            self.model = build_model(self.hand, self.options.arm_impedance())
             self.data = mujoco.MjData(self.model)
             self._read_model_indices()
             if self.palm_camera is not None:
                 self.palm_camera.model = self.model
             self._apply_world(self.world)
+            if carry is not None and self._carry is not None:
+                self._carry.velocity, self._carry.angular_velocity = carry.velocity, carry.angular_velocity
             mujoco.mj_setState(self.model, self.data, physics, PHYSICS_STATE)
             mujoco.mj_forward(self.model, self.data)
         self._watch_divergence()

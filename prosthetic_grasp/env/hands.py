@@ -24,6 +24,8 @@ import mujoco
 import numpy as np
 import tomllib
 
+from prosthetic_grasp.env.carry import ArmImpedance, add_arm
+
 ASSETS: Path = Path(str(resources.files("prosthetic_grasp.env") / "assets"))
 SCENE_XML: Path = ASSETS / "scene.xml"
 HANDS_DIR: Path = ASSETS / "hands"
@@ -32,6 +34,7 @@ BUILTIN_HANDS: tuple[str, ...] = ("ours", "authors")
 
 SCENE_ROOT_BODY: str = "hand"  # the body the scene's weld carries, before a declaration renames it
 CARRY_WELD: str = "hand_carry"
+SCENE_MOCAP_BODY: str = "hand_mocap"  # the human's wrist pose, which the transport moves
 MERGED_SECTIONS: tuple[str, ...] = ("asset", "default", "worldbody", "contact", "tendon", "equality", "actuator",
                                     "sensor")  # fmt: skip
 """The sections of a hand's model file that go into the scene (in this order after the scene's own)."""
@@ -224,10 +227,15 @@ def compose_scene(spec: HandSpec) -> str:
     return ET.tostring(scene, encoding="unicode")
 
 
-def build_model(spec: HandSpec) -> mujoco.MjModel:
-    """The compiled scene with `spec`'s hand, or HandError naming what MuJoCo refused."""
+def build_model(spec: HandSpec, arm: ArmImpedance | None = None) -> mujoco.MjModel:
+    """The compiled scene with `spec`'s hand (carried by the compliant `arm` if given, env/carry.py), or
+    HandError naming what MuJoCo refused."""
     try:
-        return mujoco.MjModel.from_xml_string(compose_scene(spec))
+        if arm is None:
+            return mujoco.MjModel.from_xml_string(compose_scene(spec))
+        scene = mujoco.MjSpec.from_string(compose_scene(spec))
+        add_arm(scene, SCENE_MOCAP_BODY, spec.palm_site, arm)
+        return scene.compile()
     except ValueError as exc:
         first = str(exc).strip().splitlines()
         raise HandError(f"hand model {spec.model_file} does not compile in the scene: {' '.join(first[:2])}") from None

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, fields
 from functools import cache
 from typing import Any
 
+from prosthetic_grasp.env.carry import CARRIES, ArmImpedance
 from prosthetic_grasp.env.hands import HandError, load_hand
 from prosthetic_grasp.env.human_reaches import HumanReach, ReachDataError, load_reaches, select_reaches
 from prosthetic_grasp.env.observations import IMAGE_CHANNELS, OBS_SET_NAMES
@@ -24,6 +25,11 @@ ACTION_MODES: tuple[str, ...] = ("synergy", "fingers")
 TRANSPORTS: tuple[str, ...] = ("min_jerk", "human")
 REACH_SELECTION: tuple[str, ...] = ("reaches", "subjects", "start_styles", "reach_ids")
 """Options that choose recorded reaches: they need transport='human'."""
+ARM_IMPEDANCE: tuple[str, ...] = (
+    "carry_stiffness", "carry_damping", "carry_mass", "carry_rot_stiffness", "carry_rot_damping",
+    "carry_rot_inertia", "carry_force_limit", "carry_torque_limit",
+)  # fmt: skip
+"""Options of the compliant carry (ArmImpedance's fields, prefixed): they need carry='compliant'."""
 MIN_JERK_ONLY: tuple[str, ...] = ("transport_duration", "speed_profile", "lateral_offset")
 """Randomization options of the minimum-jerk model; a recorded reach brings its own."""
 
@@ -86,6 +92,25 @@ class EnvOptions:
     plane_offset: float = option(
         0.01, "human transport: grasp point offset U(-v, v) in x and y", unit="m", bounds=(0.0, 0.1)
     )
+    carry: str = option(
+        "rigid", "how the arm holds the hand: rigid (the paper's weld) or compliant (a human arm's impedance about "
+        "the wrist pose, so an object in the way slows and deflects the hand; docs/differences.md)",
+        choices=CARRIES,
+    )  # fmt: skip
+    carry_stiffness: float = option(300.0, "compliant carry: translational stiffness", unit="N/m", positive=True)
+    carry_damping: float = option(15.0, "compliant carry: translational damping", unit="N s/m", positive=True)
+    carry_mass: float = option(1.5, "compliant carry: the arm's effective mass at the hand", unit="kg", positive=True)
+    carry_rot_stiffness: float = option(15.0, "compliant carry: rotational stiffness", unit="N m/rad", positive=True)
+    carry_rot_damping: float = option(0.5, "compliant carry: rotational damping", unit="N m s/rad", positive=True)
+    carry_rot_inertia: float = option(
+        0.05, "compliant carry: the arm's rotational inertia at the hand", unit="kg m^2", positive=True
+    )
+    carry_force_limit: float = option(
+        30.0, "compliant carry: the most force the arm applies to correct an error", unit="N", positive=True
+    )
+    carry_torque_limit: float = option(
+        5.0, "compliant carry: the most torque the arm applies to correct an error", unit="N m", positive=True
+    )
     randomization: str = option(
         "", 'domain randomization: empty (off, the paper), a preset (moderate) or JSON {"object_mass": [0.2, 1]}'
     )
@@ -128,6 +153,11 @@ class EnvOptions:
             if given:
                 raise EnvOptionError(f"{given[0]} needs transport='human' (got {given[0]}={getattr(self, given[0])!r})",
                                      option=given[0])  # fmt: skip
+        if self.carry != "compliant":
+            changed = [f.name for f in fields(self) if f.name in ARM_IMPEDANCE and getattr(self, f.name) != f.default]
+            if changed:
+                raise EnvOptionError(f"{changed[0]} needs carry='compliant' (got carry={self.carry!r})",
+                                     option=changed[0])  # fmt: skip
         try:
             load_hand(self.hand)
         except HandError as exc:
@@ -173,6 +203,12 @@ class EnvOptions:
     def domain_randomization(self) -> DomainRandomization:
         """The parsed `randomization` option."""
         return _parse_randomization(self.randomization)
+
+    def arm_impedance(self) -> ArmImpedance | None:
+        """The compliant carry's arm, or None for the rigid carry."""
+        if self.carry != "compliant":
+            return None
+        return ArmImpedance(**{name.removeprefix("carry_"): getattr(self, name) for name in ARM_IMPEDANCE})
 
     def human_reaches(self) -> tuple[HumanReach, ...]:
         """The recorded reaches a reset may draw (empty for the minimum-jerk model)."""

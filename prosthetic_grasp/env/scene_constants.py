@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import math
 
-HAND_MOCAP_BODY: str = "hand_mocap"
+from prosthetic_grasp.env.hands import SCENE_MOCAP_BODY
+
+HAND_MOCAP_BODY: str = SCENE_MOCAP_BODY
+
 OBJECT_MATERIAL: str = "object"
 TABLE_MATERIAL: str = "table"
 
