@@ -586,7 +586,10 @@ def _solvable_parser(sub: argparse._SubParsersAction) -> None:
         "prints, per subject, the paper's expert, the oracle (best member per reach) and the single member best "
         "on --train-subjects.",
     )
-    p.add_argument("--out", default="solvable_reaches.csv", metavar="FILE.csv", help="the per-reach table")
+    p.add_argument("--out", default=None, metavar="FILE.csv",
+                   help="the per-reach table (default solvable_reaches.csv; with --objects, solvable_objects.csv)")
+    p.add_argument("--episodes", type=_positive_int, default=20,
+                   help="with --objects: episodes per item (the same reaches for every item)")  # fmt: skip
     p.add_argument("--workers", type=_positive_int, default=1, help="reaches at once, in processes (at most the cores)")
     p.add_argument("--seed", type=int, default=70_000_000, help="grasp point of reach i drawn from seed + i")
     p.add_argument("--train-subjects", default="01,02,03,04,05,06",
@@ -600,11 +603,15 @@ def _cmd_solvable(args: argparse.Namespace) -> int:
     from prosthetic_grasp.env.options import EnvOptions
     from prosthetic_grasp.experiments.studies.solvability import solvability_table, summary, write_table
 
+    objects = bool(args.objects)
+    args.out = args.out or ("solvable_objects.csv" if objects else "solvable_reaches.csv")
     _check_file("--out", args.out, (".csv",))
     _check_workers(args.workers)
-    if args.transport is None:
+    if args.transport is None and not objects:
         args.transport = "human"
     options = _env_options(args, EnvOptions())
+    if objects:
+        return _solvable_objects(options, args)
     if options.transport != "human":
         raise UsageError("solvable measures recorded reaches: drop --transport or give --transport human")
     _make_env(options).close()  # the recordings load and the selection is not empty, before any episode
@@ -621,6 +628,60 @@ def _cmd_solvable(args: argparse.Namespace) -> int:
         mark = " (held out)" if r["held_out"] else ""
         print(f"| {subject}{mark} | {r['reaches']} | {r['expert']:.0%} | {r['best_member']:.0%} | {r['oracle']:.0%} |")
     print(f"table: {args.out}")
+    return 0
+
+
+def _solvable_objects(options: EnvOptions, args: argparse.Namespace) -> int:
+    """`solvable --objects`: the expert family on every catalogue item, `--episodes` reaches each."""
+    from prosthetic_grasp.experiments.studies.solvability import (
+        member_index,
+        object_summary,
+        object_table,
+        write_object_table,
+    )  # fmt: skip
+    from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS
+
+    _make_env(options).close()  # the world builds, before any episode
+    rows = object_table(options, args.episodes, args.seed, args.workers)
+    write_object_table(rows, Path(args.out))
+    result = object_summary(rows, {name: member_index(v) for name, v in EXPERT_PRESETS.items() if name != "paper"})
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print("| object | episodes | paper expert | reach expert | open expert | oracle (best member per episode) |")
+    print("|---|---|---|---|---|---|")
+    for item, r in result.items():
+        cells = " | ".join(f"{r[k]['rate']:.0%}" for k in ("expert", "reach", "open", "oracle"))
+        print(f"| {item} | {r['episodes']} | {cells} |")
+    print(f"table: {args.out}")
+    return 0
+
+
+def _objects_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("objects", help="the catalogue of objects of daily life (--objects): sizes, masses, friction",
+                       description="Every item `--objects` may name (env/objects.py): the YCB set's number, the "
+                       "primitive it is built from, its size (m), mass (kg) and friction coefficient.")  # fmt: skip
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.set_defaults(func=_cmd_objects)
+
+
+def _cmd_objects(args: argparse.Namespace) -> int:
+    from dataclasses import asdict
+
+    from prosthetic_grasp.env.objects import CATALOGUE
+
+    items = {name: {**asdict(item), "friction": item.friction, "width": item.width, "height": item.height}
+             for name, item in CATALOGUE.items()}  # fmt: skip
+    if args.json:
+        print(json.dumps(items))
+        return 0
+    print("| object | YCB | shape | size (cm) | mass (g) | material (friction) |")
+    print("|---|---|---|---|---|---|")
+    for name, item in CATALOGUE.items():
+        size = " x ".join(f"{100 * v:.1f}" for v in item.size)
+        print(f"| {name} | {item.ycb} | {item.shape} | {size} | {1000 * item.mass:.0f} | "
+              f"{item.material} ({item.friction:g}) |")  # fmt: skip
+    print("objects=ycb draws from all of them; --objects NAME[,NAME...] from those named")
     return 0
 
 
@@ -670,7 +731,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"prosthetic-grasp {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=OneLineErrorParser)
     for add in (_rollout_parser, _train_parser, _evaluate_parser, _experiment_parser, _figure_parser, _distill_parser,
-                _export_parser, _demos_parser, _clean_parser, _solvable_parser, _hand_parser,
+                _export_parser, _demos_parser, _clean_parser, _solvable_parser, _hand_parser, _objects_parser,
                 _doctor_parser):  # fmt: skip
         add(sub)
     return parser

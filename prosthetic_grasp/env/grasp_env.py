@@ -12,9 +12,10 @@ import numpy as np
 from gymnasium import spaces
 
 from prosthetic_grasp.env import scene_constants as sc
-from prosthetic_grasp.env.carry import CompliantCarry
+from prosthetic_grasp.env.carry import CompliantCarry, add_arm
 from prosthetic_grasp.env.hands import CARRY_WELD, HandSpec, build_model, joint_couplings, load_hand
 from prosthetic_grasp.env.human_reaches import HumanReach
+from prosthetic_grasp.env.objects import CATALOGUE, HANDLE_GEOM, CatalogueItem, add_handle, place_item
 from prosthetic_grasp.env.observations import (
     ELEMENT_BOUNDS,
     OBS_SETS,
@@ -115,6 +116,11 @@ class ProstheticGraspEnv(gym.Env):
     values in info (closure, distance, normalized_distance) are noisy and late alike; object_height,
     lifted and is_success stay true. `info["world"]` at reset holds the draw.
 
+    `objects` ("ycb" or item names; env/objects.py) replaces the cylinder by an item of the YCB catalogue drawn
+    at each reset (cans, boxes, bottles, a mug, fruit, balls at their published sizes and masses; boxes and mugs
+    at any yaw); `info["world"]["object"]` names it. `carry="compliant"` (env/carry.py) carries the hand through
+    a human arm's stiffness, damping and force limits about the wrist pose instead of the paper's rigid weld.
+
     ## Episode End
     Terminated when the object's centre of mass drops `drop_tolerance` (0.5 cm) below rest (it was
     knocked over). Truncated after 251 control steps (50 Hz), when the lift has ended; with human reaches,
@@ -171,7 +177,8 @@ class ProstheticGraspEnv(gym.Env):
 
         self.hand: HandSpec = load_hand(options.hand)
         self._sizes = element_sizes(self.hand.n_joints)
-        self.model = build_model(self.hand, options.arm_impedance())
+        self._catalogue: tuple[CatalogueItem, ...] = options.catalogue()
+        self.model = self._build_model()
         self.data = mujoco.MjData(self.model)
         cameras = [self.model.camera(i).name for i in range(self.model.ncam)]
         if camera not in cameras:
@@ -213,6 +220,21 @@ class ProstheticGraspEnv(gym.Env):
         self._episode_return = 0.0
         self._initial_distance_xy = 1.0
 
+    def _build_model(self) -> mujoco.MjModel:
+        """The scene with this environment's hand, and the compliant arm and mug handle if its options ask."""
+        arm = self.options.arm_impedance()
+        mug = any(item.shape == "mug" for item in self._catalogue)
+        if arm is None and not mug:
+            return build_model(self.hand)  # (the paper's scene, compiled from its XML as it always was)
+
+        def edit(scene: mujoco.MjSpec) -> None:
+            if arm is not None:
+                add_arm(scene, sc.HAND_MOCAP_BODY, self.hand.palm_site, arm)
+            if mug:
+                add_handle(scene, sc.OBJECT_BODY)
+
+        return build_model(self.hand, edit)
+
     # ----------------------------------------------------------------------------------------------
     # Model reads: named, computed once.
     def _read_model_indices(self) -> None:
@@ -241,6 +263,7 @@ class ProstheticGraspEnv(gym.Env):
         self._object_geom = m.geom(sc.OBJECT_GEOM).id
         self._object_body = m.body(sc.OBJECT_BODY).id
         self._object_defaults = ObjectDefaults.read(m, self._object_geom, self._object_body)
+        self._handle_geom = m.geom(HANDLE_GEOM).id if any(i.shape == "mug" for i in self._catalogue) else -1
         self._read_hand_indices()
         self._act_gain = m.actuator_gainprm[self._act_slice, 0].copy()
         self._act_force = m.actuator_forcerange[self._act_slice].copy()
@@ -315,6 +338,10 @@ class ProstheticGraspEnv(gym.Env):
         if seed is not None:
             self._streams = option_streams(seed)
         world = self.world = self.randomization.sample(self._streams)
+        if self._catalogue:  # one item of daily life, and its yaw relative to the approach if it has a front
+            rng = self._streams["objects"]
+            item = self._catalogue[int(rng.integers(len(self._catalogue)))]
+            world["object"], world["object_turn"] = item.name, float(rng.uniform(0, 2 * math.pi)) if item.turns else 0.0
         placed = self._apply_world(world)
         self._rest_height = placed.rest_height
         mujoco.mj_resetData(m, d)
@@ -322,7 +349,10 @@ class ProstheticGraspEnv(gym.Env):
             placed.radius - sc.OBJECT_RADIUS, world["lateral_offset"] or 0.0, placed.height
         )
         # Symmetric about its axis except a box, which is turned to face the hand (identity for the paper).
-        facing = yaw_quat(yaw) if world["object_shapes"] == "box" else np.array([1.0, 0.0, 0.0, 0.0])
+        if world.get("object"):  # an item's body frame: x along the approach, then turned by its draw
+            facing = yaw_quat(yaw + world["object_turn"])
+        else:
+            facing = yaw_quat(yaw) if world["object_shapes"] == "box" else np.array([1.0, 0.0, 0.0, 0.0])
         start, quat = self._make_transport(world, start, grasp, yaw)
         d.qpos[self._hand_qadr : self._hand_qadr + 3] = start
         d.qpos[self._hand_qadr + 3 : self._hand_qadr + 7] = quat
@@ -348,7 +378,11 @@ class ProstheticGraspEnv(gym.Env):
     def _apply_world(self, world: dict[str, Any]) -> PlacedObject:
         """Write an episode's draws (object, actuator strength) into the model."""
         m = self.model
-        placed = apply_object(m, self._object_geom, self._object_body, self._object_defaults, world)
+        if world.get("object"):
+            placed = place_item(m, self._object_geom, self._object_body, self._handle_geom, self._object_defaults,
+                                CATALOGUE[world["object"]], world["object_turn"])  # fmt: skip
+        else:
+            placed = apply_object(m, self._object_geom, self._object_body, self._object_defaults, world)
         apply_actuator_strength(m, self._act_slice, self._act_gain, self._act_force, world["actuator_strength"])
         varied = any(world[name] is not None for name in APPEARANCE)
         if varied or self._appearance_changed:  # (restored once after a varied episode, then left alone)
@@ -597,7 +631,8 @@ class ProstheticGraspEnv(gym.Env):
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         physics = state.pop("_physics", None)
-        defaults: dict[str, Any] = {"pixels": False, "palm_camera": None, "_layouts": {}, "_carry": None}  # (0.4 lacks)
+        defaults: dict[str, Any] = {"pixels": False, "palm_camera": None, "_layouts": {}, "_carry": None,
+                                    "_catalogue": (), "_handle_geom": -1}  # (what 0.4 lacked)
         self.__dict__.update({**defaults, **state})
         self.reaches = self.options.human_reaches()
         # A pickle from before a randomization family existed lacks its draw: off (None), as it was then.
@@ -608,7 +643,7 @@ class ProstheticGraspEnv(gym.Env):
         if physics is None:  # a pickle of prosthetic-grasp 0.3 holds its own (maybe randomized) model and data
             self._read_hand_indices()
         else:
-            self.model = build_model(self.hand, self.options.arm_impedance())
+            self.model = self._build_model()
             self.data = mujoco.MjData(self.model)
             self._read_model_indices()
             if self.palm_camera is not None:

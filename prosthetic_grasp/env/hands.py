@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
 from importlib import resources
@@ -24,8 +25,6 @@ import mujoco
 import numpy as np
 import tomllib
 
-from prosthetic_grasp.env.carry import ArmImpedance, add_arm
-
 ASSETS: Path = Path(str(resources.files("prosthetic_grasp.env") / "assets"))
 SCENE_XML: Path = ASSETS / "scene.xml"
 HANDS_DIR: Path = ASSETS / "hands"
@@ -34,7 +33,6 @@ BUILTIN_HANDS: tuple[str, ...] = ("ours", "authors")
 
 SCENE_ROOT_BODY: str = "hand"  # the body the scene's weld carries, before a declaration renames it
 CARRY_WELD: str = "hand_carry"
-SCENE_MOCAP_BODY: str = "hand_mocap"  # the human's wrist pose, which the transport moves
 MERGED_SECTIONS: tuple[str, ...] = ("asset", "default", "worldbody", "contact", "tendon", "equality", "actuator",
                                     "sensor")  # fmt: skip
 """The sections of a hand's model file that go into the scene (in this order after the scene's own)."""
@@ -227,14 +225,14 @@ def compose_scene(spec: HandSpec) -> str:
     return ET.tostring(scene, encoding="unicode")
 
 
-def build_model(spec: HandSpec, arm: ArmImpedance | None = None) -> mujoco.MjModel:
-    """The compiled scene with `spec`'s hand (carried by the compliant `arm` if given, env/carry.py), or
-    HandError naming what MuJoCo refused."""
+def build_model(spec: HandSpec, edit: Callable[[mujoco.MjSpec], None] | None = None) -> mujoco.MjModel:
+    """The compiled scene with `spec`'s hand (changed by `edit` first, if given: a compliant arm, a mug's
+    handle), or HandError naming what MuJoCo refused."""
     try:
-        if arm is None:
+        if edit is None:
             return mujoco.MjModel.from_xml_string(compose_scene(spec))
         scene = mujoco.MjSpec.from_string(compose_scene(spec))
-        add_arm(scene, SCENE_MOCAP_BODY, spec.palm_site, arm)
+        edit(scene)
         return scene.compile()
     except ValueError as exc:
         first = str(exc).strip().splitlines()

@@ -17,6 +17,7 @@ from typing import Any
 from prosthetic_grasp.env.carry import CARRIES, ArmImpedance
 from prosthetic_grasp.env.hands import HandError, load_hand
 from prosthetic_grasp.env.human_reaches import HumanReach, ReachDataError, load_reaches, select_reaches
+from prosthetic_grasp.env.objects import CATALOGUE, CatalogueItem, parse_objects
 from prosthetic_grasp.env.observations import IMAGE_CHANNELS, OBS_SET_NAMES
 from prosthetic_grasp.env.randomization import DomainRandomization
 from prosthetic_grasp.env.reach_replay import DEFAULT_TIME_STRETCH
@@ -30,6 +31,9 @@ ARM_IMPEDANCE: tuple[str, ...] = (
     "carry_rot_inertia", "carry_force_limit", "carry_torque_limit",
 )  # fmt: skip
 """Options of the compliant carry (ArmImpedance's fields, prefixed): they need carry='compliant'."""
+OBJECT_RANDOMIZATION: tuple[str, ...] = ("object_radius", "object_height", "object_mass", "object_friction",
+                                         "object_shapes")  # fmt: skip
+"""Randomization options of the object: the catalogue (`objects`) sets them itself."""
 MIN_JERK_ONLY: tuple[str, ...] = ("transport_duration", "speed_profile", "lateral_offset")
 """Randomization options of the minimum-jerk model; a recorded reach brings its own."""
 
@@ -111,6 +115,10 @@ class EnvOptions:
     carry_torque_limit: float = option(
         5.0, "compliant carry: the most torque the arm applies to correct an error", unit="N m", positive=True
     )
+    objects: str = option(
+        "", "objects of daily life: empty (the paper's cylinder), ycb (every item of the catalogue) or names joined "
+        "by commas, e.g. tomato_soup_can,mug (prosthetic-grasp objects lists them); one is drawn at each reset",
+    )  # fmt: skip
     randomization: str = option(
         "", 'domain randomization: empty (off, the paper), a preset (moderate) or JSON {"object_mass": [0.2, 1]}'
     )
@@ -159,10 +167,18 @@ class EnvOptions:
                 raise EnvOptionError(f"{changed[0]} needs carry='compliant' (got carry={self.carry!r})",
                                      option=changed[0])  # fmt: skip
         try:
+            parse_objects(self.objects)
+        except ValueError as exc:
+            raise EnvOptionError(str(exc), option="objects") from None
+        try:
             load_hand(self.hand)
         except HandError as exc:
             raise EnvOptionError(str(exc), option="hand") from None
         randomization = self.domain_randomization()
+        shaping = [name for name in OBJECT_RANDOMIZATION if name in randomization.enabled]
+        if self.objects and shaping:
+            raise EnvOptionError(f"objects={self.objects!r} and randomization of {shaping[0]} cannot be combined: the "
+                                 "catalogue sets each item's size, mass and friction; drop one", option="objects")
         if self.transport == "human" and set(MIN_JERK_ONLY) & set(randomization.enabled):
             raise EnvOptionError(f"randomization of {', '.join(MIN_JERK_ONLY)} needs transport='min_jerk'")
 
@@ -209,6 +225,10 @@ class EnvOptions:
         if self.carry != "compliant":
             return None
         return ArmImpedance(**{name.removeprefix("carry_"): getattr(self, name) for name in ARM_IMPEDANCE})
+
+    def catalogue(self) -> tuple[CatalogueItem, ...]:
+        """The items a reset may draw (empty: the paper's cylinder)."""
+        return tuple(CATALOGUE[name] for name in parse_objects(self.objects))
 
     def human_reaches(self) -> tuple[HumanReach, ...]:
         """The recorded reaches a reset may draw (empty for the minimum-jerk model)."""

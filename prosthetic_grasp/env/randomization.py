@@ -228,11 +228,13 @@ class DomainRandomization:
 
 
 def option_streams(seed: int | None) -> dict[str, np.random.Generator]:
-    """One independent generator per option, from the reset seed."""
-    return {
+    """One independent generator per option (and one for the catalogue's draw), from the reset seed."""
+    streams = {
         f.name: np.random.default_rng(None if seed is None else [seed, 0x5EED, i])
         for i, f in enumerate(fields(DomainRandomization))
     }
+    streams["objects"] = np.random.default_rng(None if seed is None else [seed, 0x0B1EC7])  # the item of the catalogue
+    return streams
 
 
 # --------------------------------------------------------------------------------------------------
@@ -325,6 +327,9 @@ def apply_object(model: mujoco.MjModel, geom: int, body: int, defaults: ObjectDe
     if sample["object_friction"] is not None:
         friction[0] = sample["object_friction"]
     model.geom_friction[geom] = friction
+    # MuJoCo combines two geoms' friction by the larger one, and the hand's and table's are 1: the object's own
+    # coefficient governs its contacts only with a higher priority.
+    model.geom_priority[geom] = 0 if sample["object_friction"] is None else 1
     return PlacedObject(rest, radius, height)
 
 
@@ -336,6 +341,7 @@ def _restore_object(model: mujoco.MjModel, geom: int, body: int, d: ObjectDefaul
     model.body_mass[body] = d.mass
     model.body_inertia[body] = d.inertia
     model.geom_friction[geom] = d.friction
+    model.geom_priority[geom] = 0
 
 
 def apply_actuator_strength(model: mujoco.MjModel, actuators: slice, gain: np.ndarray, force: np.ndarray,

@@ -9,9 +9,7 @@ from __future__ import annotations
 
 import math
 
-from prosthetic_grasp.env.hands import SCENE_MOCAP_BODY
-
-HAND_MOCAP_BODY: str = SCENE_MOCAP_BODY
+HAND_MOCAP_BODY: str = "hand_mocap"
 
 OBJECT_MATERIAL: str = "object"
 TABLE_MATERIAL: str = "table"

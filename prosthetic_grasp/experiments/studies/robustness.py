@@ -16,7 +16,7 @@ from tqdm import tqdm
 
 from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
 from prosthetic_grasp.env.observations import OBS_SETS
-from prosthetic_grasp.env.options import MIN_JERK_ONLY, EnvOptions
+from prosthetic_grasp.env.options import MIN_JERK_ONLY, OBJECT_RANDOMIZATION, EnvOptions
 from prosthetic_grasp.env.randomization import DomainRandomization
 from prosthetic_grasp.experiments.atomic_files import atomic_write_text
 from prosthetic_grasp.experiments.plots import plt, save_figure
@@ -65,13 +65,18 @@ GRID: dict[str, list[tuple[str, dict[str, Any]]]] = {
                      ("6 mm, 0.1 rad", {"camera_shift": (0.006, 0.006), "camera_tilt": (0.1, 0.1)})],
     "table_pattern": [("x0.75-1.5", {"table_pattern": (6.0, 12.0)}), ("x0.5-2", {"table_pattern": (4.0, 16.0)}),
                       ("x0.25-4", {"table_pattern": (2.0, 32.0)})],
+    "objects": [("cans", {"objects": "chips_can,tomato_soup_can,tuna_fish_can,master_chef_can"}),
+                ("boxes, bottles, mug", {"objects": "cracker_box,sugar_box,mustard_bottle,pudding_box,gelatin_box,"
+                                                    "potted_meat_can,bleach_cleanser,mug"}),
+                ("all of YCB", {"objects": "ycb"})],
 }  # fmt: skip
-"""The perturbation families of `evaluate --robustness` and their levels, mild to severe."""
+"""The perturbation families of `evaluate --robustness` and their levels, mild to severe; `objects` draws items of
+the YCB catalogue (env/objects.py) instead of the paper's cylinder."""
 
 CAMERA_FAMILIES = ("lighting", "colours", "image_noise", "camera_mount", "table_pattern")
 """Families that change only what a camera sees: in the grid of a palm-camera (O6) policy only."""
 
-ENV_ARGUMENTS = ("start_radius", "start_angle")  # levels that are environment arguments, not randomization
+ENV_ARGUMENTS = ("start_radius", "start_angle", "objects")  # levels that are environment arguments, not randomization
 
 
 def families_for(transport: str, obs_set: str = "O0") -> list[str]:
@@ -112,6 +117,8 @@ def measure_cell(
     family, level, label, kwargs = cell
     env_kwargs = {k: v for k, v in kwargs.items() if k in ENV_ARGUMENTS}
     options = {k: v for k, v in kwargs.items() if k not in ENV_ARGUMENTS}
+    if set(options) & set(OBJECT_RANDOMIZATION):  # a varied cylinder, also for a run trained on the catalogue
+        env_kwargs["objects"] = ""
     env = ProstheticGraspEnv(base, **env_kwargs, randomization=DomainRandomization(**options))
     rows = []
     for name, make_policy in policies.items():

@@ -67,6 +67,63 @@ def reach_outcomes(options: EnvOptions, reach: str, seed: int) -> dict[str, Any]
             "successes": "".join("1" if s else "0" for s in successes)}  # fmt: skip
 
 
+OBJECT_TABLE_FIELDS = ("object", "seed", "solvable", "expert_success", "members_succeeding", "successes")
+
+
+def object_outcomes(options: EnvOptions, item: str, seed: int) -> dict[str, Any]:
+    """One episode of every family member with catalogue item `item` (the reach and the item's yaw drawn from
+    `seed`, the same for all members)."""
+    env = ProstheticGraspEnv(options.replace(objects=item))
+    successes = []
+    for member in FAMILY:
+        expert = ScriptedExpert(**member, n_actions=env.action_space.shape[0])
+        try:
+            successes.append(run_episode(env, expert, seed).success)
+        except PhysicsDivergenceError:
+            successes.append(False)
+    env.close()
+    flags = "".join("1" if s else "0" for s in successes)
+    return {"object": item, "seed": seed, "solvable": any(successes), "expert_success": successes[0],
+            "members_succeeding": sum(successes), "successes": flags}  # fmt: skip
+
+
+def object_table(options: EnvOptions, episodes: int, seed: int = GRASP_POINT_SEED, workers: int = 1,
+                 progress: bool = True) -> list[dict[str, Any]]:  # fmt: skip
+    """`object_outcomes` of every item `options.objects` names, `episodes` each: episode j of every item at seed
+    `seed + j` (the same reaches for every item), on `workers` processes."""
+    items = [item.name for item in options.catalogue()]
+    if not items:
+        raise ValueError("the object study needs objects: --objects ycb or names")
+    jobs = [(options, item, seed + j) for item in items for j in range(episodes)]
+    bar = tqdm(total=len(jobs), desc="object episodes", unit="ep", disable=not progress)
+    try:
+        return map_in_processes(object_outcomes, jobs, workers, on_done=lambda index, row: bar.update(1))
+    finally:
+        bar.close()
+
+
+def object_summary(rows: Sequence[dict[str, Any]], members: dict[str, int]) -> dict[str, dict[str, Any]]:
+    """Per item: episodes, the paper's expert, each named member (`members`: label -> index in FAMILY), and the
+    oracle (the best member per episode), each as a rate with its 95 % Wilson interval."""
+    from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
+
+    matrix = member_success(rows)
+    out: dict[str, dict[str, Any]] = {}
+    for item in dict.fromkeys(r["object"] for r in rows):
+        mask = np.array([r["object"] == item for r in rows])
+        n = int(mask.sum())
+        rates = {"expert": matrix[mask, 0], **{k: matrix[mask, i] for k, i in members.items()},
+                 "oracle": matrix[mask].max(1)}  # fmt: skip
+        out[item] = {"episodes": n, **{k: {"rate": float(v.mean()), "ci95": list(wilson_interval(int(v.sum()), n))}
+                                       for k, v in rates.items()}}  # fmt: skip
+    return out
+
+
+def member_index(values: dict[str, float]) -> int:
+    """The index in FAMILY of the expert with `values` (the paper's values for what it leaves out)."""
+    return FAMILY.index({**FAMILY[0], **values})
+
+
 def solvability_table(options: EnvOptions, seed: int = GRASP_POINT_SEED, workers: int = 1,
                       progress: bool = True) -> list[dict[str, Any]]:  # fmt: skip
     """`reach_outcomes` of every reach `options` selects (reach i with seed + i), on `workers` processes."""
@@ -86,8 +143,13 @@ def write_table(rows: Sequence[dict[str, Any]], path: Path) -> None:
     atomic_write_csv(path, rows, TABLE_FIELDS)
 
 
+def write_object_table(rows: Sequence[dict[str, Any]], path: Path) -> None:
+    """The per-episode object table as CSV (atomically)."""
+    atomic_write_csv(path, rows, OBJECT_TABLE_FIELDS)
+
+
 def read_table(path: Path) -> list[dict[str, Any]]:
-    """A table written by `write_table`."""
+    """A table written by `write_table` or `write_object_table`."""
     with open(path, newline="") as f:
         return [{**r, "solvable": r["solvable"] == "True", "expert_success": r["expert_success"] == "True",
                  "members_succeeding": int(r["members_succeeding"])} for r in csv.DictReader(f)]  # fmt: skip

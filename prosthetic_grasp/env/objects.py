@@ -1,0 +1,213 @@
+"""The objects of daily life: graspable items of the YCB object set, built from MuJoCo primitives.
+
+Sizes and masses are the YCB set's published ones (Calli et al., "Benchmarking in manipulation research: the
+YCB object and model set", IEEE Robotics & Automation Magazine 22(3), 2015, Table 1; the same table in
+Calli et al., IJRR 36(3), 2017), rounded to the millimetre and gram. Shapes are the nearest primitive (a can a
+cylinder, a bottle a box, a fruit a sphere or an ellipsoid, a mug a cylinder with a plate for a handle);
+each is a solid of uniform density with the item's mass. Friction is a coefficient per surface material
+(`FRICTION`, docs/differences.md gives the source); the object's value governs its contacts with the hand
+and the table.
+
+With `objects` set (EnvOptions: "ycb" or a list of names), each reset draws one item uniformly and, for
+items that have a front (boxes, bottles, the mug, the banana), a yaw uniform in [0, 2 pi) about the vertical
+relative to the hand's approach. The paper's cylinder stays the default object (objects="") and its world
+is untouched. Needs no task: only the model.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from prosthetic_grasp.env.randomization import ObjectDefaults, PlacedObject
+
+HANDLE_GEOM: str = "object_handle"  # the mug's handle: a second geom of the object body, added when a mug can be drawn
+
+FRICTION: dict[str, float] = {
+    "metal": 0.5,  # a printed or lacquered tin can
+    "cardboard": 0.6,  # a printed carton
+    "plastic": 0.5,  # a moulded bottle
+    "ceramic": 0.6,  # a glazed mug
+    "fruit": 0.7,  # skin (the YCB fruit are plastic replicas with a textured skin)
+    "felt": 0.9,  # a tennis ball's cover
+}
+"""Sliding friction coefficient of each surface material, against the hand's fingertips and the table."""
+
+SIZE_LIMITS: dict[str, tuple[float, float]] = {"width": (0.02, 0.20), "height": (0.02, 0.40), "mass": (0.01, 3.0)}
+"""(m, m, kg) what one hand can be asked to pick up at all: the widest horizontal extent, the height, the mass."""
+
+
+@dataclass(frozen=True)
+class CatalogueItem:
+    """One item: its shape and its full dimensions (m), mass (kg) and surface material.
+
+    `size`: cylinder (diameter, height); box (width across the approach, depth along it, height) at yaw 0;
+    sphere (diameter,); ellipsoid (length, diameter), lying with its length horizontal; mug (diameter,
+    height); capsule (diameter, length), lying.
+    """
+
+    name: str
+    ycb: str  # the YCB set's number and name
+    shape: str
+    size: tuple[float, ...]
+    mass: float
+    material: str
+
+    @property
+    def turns(self) -> bool:
+        """Whether it has a front, so its yaw matters (drawn at each reset)."""
+        return self.shape in ("box", "mug", "ellipsoid", "capsule")
+
+    @property
+    def width(self) -> float:
+        """Its widest horizontal extent (m)."""
+        if self.shape == "box":
+            return math.hypot(self.size[0], self.size[1])
+        if self.shape == "mug":
+            return self.size[0] + MUG_HANDLE_REACH
+        if self.shape in ("ellipsoid", "capsule"):
+            return self.size[1] if self.shape == "capsule" else self.size[0]
+        return self.size[0]
+
+    @property
+    def height(self) -> float:
+        """Its height standing (or lying) on the table (m)."""
+        if self.shape in ("cylinder", "box", "mug"):
+            return self.size[-1]
+        return self.size[0] if self.shape == "sphere" else self.size[1] if self.shape == "ellipsoid" else self.size[0]
+
+    @property
+    def friction(self) -> float:
+        return FRICTION[self.material]
+
+
+MUG_HANDLE_REACH: float = 0.025  # (m) how far the handle stands out of the mug's wall
+MUG_HANDLE_HALF: tuple[float, float, float] = (MUG_HANDLE_REACH / 2, 0.006, 0.03)  # (m) the plate's half-sizes
+
+CATALOGUE: dict[str, CatalogueItem] = {
+    item.name: item
+    for item in (
+        CatalogueItem("chips_can", "001 chips can", "cylinder", (0.075, 0.250), 0.205, "cardboard"),
+        CatalogueItem("master_chef_can", "002 master chef can", "cylinder", (0.102, 0.139), 0.414, "metal"),
+        CatalogueItem("cracker_box", "003 cracker box", "box", (0.158, 0.060, 0.210), 0.411, "cardboard"),
+        CatalogueItem("sugar_box", "004 sugar box", "box", (0.089, 0.038, 0.175), 0.514, "cardboard"),
+        CatalogueItem("tomato_soup_can", "005 tomato soup can", "cylinder", (0.066, 0.101), 0.349, "metal"),
+        CatalogueItem("mustard_bottle", "006 mustard bottle", "box", (0.085, 0.050, 0.175), 0.603, "plastic"),
+        CatalogueItem("tuna_fish_can", "007 tuna fish can", "cylinder", (0.085, 0.033), 0.171, "metal"),
+        CatalogueItem("pudding_box", "008 pudding box", "box", (0.110, 0.035, 0.089), 0.187, "cardboard"),
+        CatalogueItem("gelatin_box", "009 gelatin box", "box", (0.085, 0.028, 0.073), 0.097, "cardboard"),
+        CatalogueItem("potted_meat_can", "010 potted meat can", "box", (0.097, 0.050, 0.082), 0.370, "metal"),
+        CatalogueItem("banana", "011 banana", "capsule", (0.036, 0.190), 0.066, "fruit"),
+        CatalogueItem("apple", "013 apple", "sphere", (0.075,), 0.068, "fruit"),
+        CatalogueItem("lemon", "014 lemon", "ellipsoid", (0.068, 0.054), 0.029, "fruit"),
+        CatalogueItem("peach", "015 peach", "sphere", (0.059,), 0.033, "fruit"),
+        CatalogueItem("orange", "017 orange", "sphere", (0.073,), 0.047, "fruit"),
+        CatalogueItem("plum", "018 plum", "sphere", (0.052,), 0.025, "fruit"),
+        CatalogueItem("bleach_cleanser", "021 bleach cleanser", "box", (0.098, 0.065, 0.250), 1.131, "plastic"),
+        CatalogueItem("mug", "025 mug", "mug", (0.080, 0.082), 0.118, "ceramic"),
+        CatalogueItem("tennis_ball", "056 tennis ball", "sphere", (0.0647,), 0.058, "felt"),
+        CatalogueItem("racquetball", "057 racquetball", "sphere", (0.0553,), 0.041, "plastic"),
+    )
+}
+"""Every modelled item, by name; `objects="ycb"` draws from all of them."""
+
+
+def check_item(item: CatalogueItem) -> None:
+    """ValueError if `item` is outside what a hand can be asked to pick up (SIZE_LIMITS)."""
+    for what, value in (("width", item.width), ("height", item.height), ("mass", item.mass)):
+        low, high = SIZE_LIMITS[what]
+        if not (math.isfinite(value) and low <= value <= high):
+            unit = "kg" if what == "mass" else "m"
+            raise ValueError(f"object {item.name!r}: {what} {value:g} {unit} is outside the hand's range "
+                             f"[{low:g}, {high:g}] {unit}")  # fmt: skip
+
+
+def parse_objects(text: str) -> tuple[str, ...]:
+    """The item names of an `objects` option: "" (none: the paper's cylinder), "ycb" (all), or names joined by
+    commas; ValueError naming the problem and the choices."""
+    if not text:
+        return ()
+    if text == "ycb":
+        return tuple(CATALOGUE)
+    names = [n.strip() for n in text.split(",")]
+    if not any(names):
+        raise ValueError(f"objects={text!r} names no object; give ycb or names from: {', '.join(CATALOGUE)}")
+    for name in names:
+        if name not in CATALOGUE:
+            raise ValueError(f"unknown object {name!r}; choose ycb or from: {', '.join(CATALOGUE)}")
+    for name in names:
+        check_item(CATALOGUE[name])
+    return tuple(dict.fromkeys(names))  # (a repeated name counts once)
+
+
+for _item in CATALOGUE.values():
+    check_item(_item)
+
+
+def add_handle(spec: mujoco.MjSpec, object_body: str) -> None:
+    """Give the object body of scene `spec` the mug's handle, switched off (no contacts, invisible, massless)."""
+    spec.body(object_body).add_geom(name=HANDLE_GEOM, type=mujoco.mjtGeom.mjGEOM_BOX, size=list(MUG_HANDLE_HALF),
+                                    contype=0, conaffinity=0, rgba=[0.85, 0.85, 0.8, 0.0], mass=0.0)  # fmt: skip
+
+
+def _unit_inertia(item: CatalogueItem) -> np.ndarray:
+    """Principal inertia per unit mass (m^2) of the item as a uniform solid, in its body frame."""
+    s = item.size
+    if item.shape in ("cylinder", "mug"):
+        r, h = s[0] / 2, s[1]
+        return np.array([(3 * r * r + h * h) / 12, (3 * r * r + h * h) / 12, r * r / 2])
+    if item.shape == "box":
+        width, depth, height = s  # width along the body's y, depth along x
+        return np.array([width**2 + height**2, depth**2 + height**2, width**2 + depth**2]) / 12
+    if item.shape == "sphere":
+        return np.full(3, 0.1 * s[0] ** 2)
+    if item.shape == "ellipsoid":  # length along x
+        a, b = s[0] / 2, s[1] / 2
+        return np.array([2 * b * b, a * a + b * b, a * a + b * b]) / 5
+    r, length = s[0] / 2, s[1]  # capsule lying along x, as a cylinder of the same length
+    return np.array([r * r / 2, (3 * r * r + length * length) / 12, (3 * r * r + length * length) / 12])
+
+
+def place_item(model: mujoco.MjModel, geom: int, body: int, handle: int, defaults: ObjectDefaults,
+               item: CatalogueItem, turn: float) -> PlacedObject:  # fmt: skip
+    """Write `item` into the object's geom (and the handle geom, -1 if the scene has none) and body; `turn`
+    (rad) is its yaw relative to the hand's approach, which sets how far its surface stands towards the hand."""
+    g, s = mujoco.mjtGeom, item.size
+    c, n = abs(math.cos(turn)), abs(math.sin(turn))
+    if item.shape in ("cylinder", "mug"):
+        r, half = s[0] / 2, s[1] / 2
+        gtype, size, aabb, rest, reach = g.mjGEOM_CYLINDER, [r, half, 0.0], [r, r, half], half, r
+    elif item.shape == "box":  # width across the approach (y at yaw 0), depth along it (x)
+        hy, hx, half = s[0] / 2, s[1] / 2, s[2] / 2
+        gtype, size, aabb, rest, reach = g.mjGEOM_BOX, [hx, hy, half], [hx, hy, half], half, hx * c + hy * n
+    elif item.shape == "sphere":
+        r = s[0] / 2
+        gtype, size, aabb, rest, reach = g.mjGEOM_SPHERE, [r, 0.0, 0.0], [r, r, r], r, r
+    elif item.shape == "ellipsoid":  # length along x, lying
+        a, b = s[0] / 2, s[1] / 2
+        gtype, size, aabb, rest, reach = g.mjGEOM_ELLIPSOID, [a, b, b], [a, b, b], b, math.hypot(a * c, b * n)
+    else:  # capsule lying along x
+        r, cyl = s[0] / 2, max(s[1] / 2 - s[0] / 2, 0.0)
+        gtype, size, aabb, rest, reach = g.mjGEOM_CAPSULE, [r, cyl, 0.0], [r, r, cyl + r], r, cyl * c + r
+    model.geom_type[geom] = gtype
+    model.geom_size[geom] = size
+    model.geom_aabb[geom] = [0.0, 0.0, 0.0, *aabb]  # (in the geom's frame: a capsule's axis is its z)
+    model.geom_rbound[geom] = float(np.linalg.norm(aabb))  # (a safe bound for the collision pre-check)
+    model.geom_quat[geom] = [math.sqrt(0.5), 0.0, math.sqrt(0.5), 0.0] if item.shape == "capsule" else [1, 0, 0, 0]
+    model.geom_sameframe[geom] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE  # (compiled at the body's frame: now turned)
+    model.geom_friction[geom] = [item.friction, *defaults.friction[1:]]
+    model.geom_priority[geom] = 1  # the item's friction governs its contacts
+    model.body_mass[body] = item.mass
+    model.body_inertia[body] = item.mass * _unit_inertia(item)
+    if handle >= 0:
+        mug = item.shape == "mug"
+        model.geom_contype[handle] = model.geom_conaffinity[handle] = 1 if mug else 0
+        model.geom_rgba[handle, 3] = 1.0 if mug else 0.0
+        model.geom_pos[handle] = [s[0] / 2 + MUG_HANDLE_HALF[0], 0.0, 0.0] if mug else [0.0, 0.0, 0.0]
+        model.geom_sameframe[handle] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
+        model.geom_friction[handle] = model.geom_friction[geom]
+        model.geom_priority[handle] = 1
+    return PlacedObject(rest, reach, item.height)

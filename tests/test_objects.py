@@ -1,0 +1,115 @@
+"""The catalogue of objects of daily life (env/objects.py) and its option `objects`."""
+
+from __future__ import annotations
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+
+from prosthetic_grasp.cli import main
+from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+from prosthetic_grasp.env.objects import CATALOGUE, SIZE_LIMITS, check_item, parse_objects
+from prosthetic_grasp.env.options import EnvOptionError, EnvOptions
+from prosthetic_grasp.experiments.rollout import run_episode
+from prosthetic_grasp.expert import ScriptedExpert
+
+
+def test_every_item_has_its_published_size_within_what_a_hand_can_lift():
+    assert len(CATALOGUE) >= 15 and parse_objects("ycb") == tuple(CATALOGUE)
+    for item in CATALOGUE.values():
+        check_item(item)
+        assert SIZE_LIMITS["mass"][0] <= item.mass <= SIZE_LIMITS["mass"][1]
+    soup = CATALOGUE["tomato_soup_can"]
+    assert (soup.shape, soup.size, soup.mass) == ("cylinder", (0.066, 0.101), 0.349)
+
+
+def test_each_reset_draws_an_item_that_rests_on_the_table_as_catalogued():
+    env = ProstheticGraspEnv(objects="ycb")
+    seen, turns = set(), set()
+    for seed in range(40):
+        _, info = env.reset(seed=seed)
+        item = CATALOGUE[info["world"]["object"]]
+        seen.add(item.name)
+        turns.add(round(info["world"]["object_turn"], 3))
+        assert env.model.body_mass[env._object_body] == pytest.approx(item.mass)
+        assert env._handle_geom >= 0 and bool(env.model.geom_contype[env._handle_geom]) == (item.shape == "mug")
+        if seed < 12:  # it lies still where it was put: 0.3 s with the hand still far away
+            start = env.data.qpos[env._obj_qadr : env._obj_qadr + 3].copy()
+            for _ in range(15):
+                env.step(np.array([-1.0]))
+            assert np.linalg.norm(env.data.qpos[env._obj_qadr : env._obj_qadr + 3] - start) < 0.002, item.name
+    assert len(seen) >= 12 and len(turns) > 10  # many items, boxes and mugs at many yaws
+    again = ProstheticGraspEnv(objects="ycb")
+    assert again.reset(seed=7)[1]["world"] == env.reset(seed=7)[1]["world"]  # the draw follows the seed
+
+
+def test_the_expert_grasps_a_soup_can_and_a_tennis_ball():
+    for name in ("tomato_soup_can", "tennis_ball"):
+        env = ProstheticGraspEnv(objects=name)
+        assert sum(run_episode(env, ScriptedExpert(), seed).success for seed in range(3)) >= 2, name
+
+
+def test_the_paper_world_has_no_catalogue_and_no_handle():
+    env = ProstheticGraspEnv()
+    names = [env.model.geom(i).name for i in range(env.model.ngeom)]
+    assert env._catalogue == () and "object_handle" not in names
+    _, info = env.reset(seed=0)
+    assert "object" not in info["world"] and env.model.geom_priority[env._object_geom] == 0
+
+
+def test_a_randomized_friction_now_governs_the_objects_contacts():
+    """MuJoCo takes the larger of two geoms' friction, and the hand's and table's are 1: without priority, an
+    object friction below 1 changed nothing (the robustness grid's friction cells measured the paper's world)."""
+    env = ProstheticGraspEnv(randomization={"object_friction": (0.2, 0.2)})
+    env.reset(seed=0)
+    mujoco.mj_forward(env.model, env.data)
+    d = env.data
+    frictions = [d.contact[i].friction[0] for i in range(d.ncon) if env._object_geom in (d.contact[i].geom1,
+                                                                                         d.contact[i].geom2)]
+    assert frictions and all(f == pytest.approx(0.2) for f in frictions)
+
+
+@pytest.mark.parametrize(
+    "settings,needle",
+    [
+        ({"objects": "teapot"}, "unknown object 'teapot'; choose ycb or from: chips_can"),
+        ({"objects": ","}, "names no object"),
+        ({"objects": "mug", "randomization": {"object_radius": (0.02, 0.03)}}, "cannot be combined"),
+    ],
+)
+def test_bad_objects_are_refused_in_one_line(settings, needle):
+    with pytest.raises(EnvOptionError, match=needle):
+        EnvOptions(**settings)
+
+
+def test_the_objects_command_lists_the_catalogue(capsys):
+    assert main(["objects", "--json"]) == 0
+    listed = json.loads(capsys.readouterr().out)
+    assert set(listed) == set(CATALOGUE) and listed["mug"]["mass"] == CATALOGUE["mug"].mass
+    assert main(["rollout", "--episodes", "1", "--objects", "teapot"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "unknown object 'teapot'" in err and "tomato_soup_can" in err
+
+
+def test_solvable_objects_tries_every_family_member_on_each_item(tmp_path, capsys):
+    out = tmp_path / "objects.csv"
+    assert main(["solvable", "--objects", "tennis_ball", "--episodes", "1", "--out", str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)["tennis_ball"]
+    rows = out.read_text().splitlines()
+    assert rows[0].startswith("object,seed,solvable") and len(rows) == 2 and len(rows[1].split(",")[-1]) == 48
+    assert summary["episodes"] == 1 and summary["oracle"]["rate"] >= summary["expert"]["rate"]
+
+
+def test_the_robustness_grid_has_the_catalogue_as_a_family():
+    from prosthetic_grasp.experiments.studies.robustness import GRID, measure_cell
+
+    assert [kwargs["objects"] for _, kwargs in GRID["objects"]][-1] == "ycb"
+    expert = {"expert": lambda n: ScriptedExpert(n_actions=n)}
+    (row,) = measure_cell(EnvOptions(), ("objects", 3, "all of YCB", {"objects": "ycb"}), expert, 2, 0)
+    assert row["episodes"] == 2 and row["family"] == "objects"
+    # A run trained on the catalogue meets the varied cylinder in the object families (not a refused combination).
+    (row,) = measure_cell(EnvOptions(objects="ycb"), ("object_radius", 1, "2-3 cm", GRID["object_radius"][0][1]),
+                          expert, 1, 0)  # fmt: skip
+    assert row["episodes"] == 1
