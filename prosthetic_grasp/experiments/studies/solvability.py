@@ -50,9 +50,8 @@ def reach_env(options: EnvOptions, reach: str) -> ProstheticGraspEnv:
     return ProstheticGraspEnv(options.replace(reach_ids=reach, subjects="", start_styles=""))
 
 
-def reach_outcomes(options: EnvOptions, reach: str, seed: int) -> dict[str, Any]:
-    """One episode of every family member on `reach` (the grasp point drawn from `seed`, the same for all)."""
-    env = reach_env(options, reach)
+def family_successes(env: ProstheticGraspEnv, seed: int) -> list[bool]:
+    """One episode of every family member in `env` from `seed` (a diverged episode is a failure)."""
     successes = []
     for member in FAMILY:
         expert = ScriptedExpert(**member, n_actions=env.action_space.shape[0])
@@ -60,6 +59,13 @@ def reach_outcomes(options: EnvOptions, reach: str, seed: int) -> dict[str, Any]
             successes.append(run_episode(env, expert, seed).success)
         except PhysicsDivergenceError:
             successes.append(False)
+    return successes
+
+
+def reach_outcomes(options: EnvOptions, reach: str, seed: int) -> dict[str, Any]:
+    """One episode of every family member on `reach` (the grasp point drawn from `seed`, the same for all)."""
+    env = reach_env(options, reach)
+    successes = family_successes(env, seed)
     recording = env.reaches[0]
     env.close()
     return {"reach": reach, "subject": recording.subject, "start_style": recording.start_style,
@@ -74,13 +80,7 @@ def object_outcomes(options: EnvOptions, item: str, seed: int) -> dict[str, Any]
     """One episode of every family member with catalogue item `item` (the reach and the item's yaw drawn from
     `seed`, the same for all members)."""
     env = ProstheticGraspEnv(options.replace(objects=item))
-    successes = []
-    for member in FAMILY:
-        expert = ScriptedExpert(**member, n_actions=env.action_space.shape[0])
-        try:
-            successes.append(run_episode(env, expert, seed).success)
-        except PhysicsDivergenceError:
-            successes.append(False)
+    successes = family_successes(env, seed)
     env.close()
     flags = "".join("1" if s else "0" for s in successes)
     return {"object": item, "seed": seed, "solvable": any(successes), "expert_success": successes[0],
