@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from prosthetic_grasp.env.randomization import ObjectDefaults, PlacedObject
+from prosthetic_grasp.env.randomization import ObjectDefaults, PlacedObject, solid_volume_and_inertia
 
 HANDLE_GEOM: str = "object_handle"  # the mug's handle: a second geom of the object body, added when a mug can be drawn
 
@@ -68,16 +68,14 @@ class CatalogueItem:
             return math.hypot(self.size[0], self.size[1])
         if self.shape == "mug":
             return self.size[0] + MUG_HANDLE_REACH
-        if self.shape in ("ellipsoid", "capsule"):
-            return self.size[1] if self.shape == "capsule" else self.size[0]
-        return self.size[0]
+        return self.size[1] if self.shape == "capsule" else self.size[0]
 
     @property
     def height(self) -> float:
         """Its height standing (or lying) on the table (m)."""
         if self.shape in ("cylinder", "box", "mug"):
             return self.size[-1]
-        return self.size[0] if self.shape == "sphere" else self.size[1] if self.shape == "ellipsoid" else self.size[0]
+        return self.size[1] if self.shape == "ellipsoid" else self.size[0]
 
     @property
     def friction(self) -> float:
@@ -157,13 +155,12 @@ def _unit_inertia(item: CatalogueItem) -> np.ndarray:
     """Principal inertia per unit mass (m^2) of the item as a uniform solid, in its body frame."""
     s = item.size
     if item.shape in ("cylinder", "mug"):
-        r, h = s[0] / 2, s[1]
-        return np.array([(3 * r * r + h * h) / 12, (3 * r * r + h * h) / 12, r * r / 2])
+        return solid_volume_and_inertia("cylinder", s[0] / 2, s[1])[1]
+    if item.shape == "sphere":
+        return np.full(3, 0.1 * s[0] ** 2)
     if item.shape == "box":
         width, depth, height = s  # width along the body's y, depth along x
         return np.array([width**2 + height**2, depth**2 + height**2, width**2 + depth**2]) / 12
-    if item.shape == "sphere":
-        return np.full(3, 0.1 * s[0] ** 2)
     if item.shape == "ellipsoid":  # length along x
         a, b = s[0] / 2, s[1] / 2
         return np.array([2 * b * b, a * a + b * b, a * a + b * b]) / 5
