@@ -254,9 +254,14 @@ def _evaluate_parser(sub: argparse._SubParsersAction) -> None:
         "writes RUN_DIR/robustness.json and robustness.png",
     )
     p.add_argument("--families", default=None, help="with --robustness: comma-separated families (default all)")
+    p.add_argument("--per-object", action="store_true",
+                   help="success of the policy, the paper's expert and the expert 'object' on each item of the "
+                   "run's --objects (or those given), --episodes each (default 30) on the same seeds; writes "
+                   "RUN_DIR/objects.json")  # fmt: skip
     p.add_argument("--workers", type=_positive_int, default=None,
-                   help="with --robustness: cells measured at once, in processes (default 1; at most the cores). "
-                   "Finished cells are kept in RUN_DIR/robustness_cells/, so a grid started again resumes")  # fmt: skip
+                   help="with --robustness or --per-object: cells measured at once, in processes (default 1; at "
+                   "most the cores). Finished cells are kept in RUN_DIR/robustness_cells/ (object_cells/), so a "
+                   "study started again resumes")  # fmt: skip
     _add_env_flags(p, "the run's own")
     p.set_defaults(func=_cmd_evaluate)
 
@@ -268,11 +273,13 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     _check_file("--video", args.video, (".mp4", ".gif"))
     policy = _load_policy(args)
     options = _env_options(args, policy.env_options, trained=True)
-    if args.robustness:
+    if args.robustness and args.per_object:
+        raise UsageError("--robustness and --per-object are two studies: run one at a time")
+    if args.robustness or args.per_object:
         return _robustness(args, policy, options)
     for flag in ("families", "workers"):
         if getattr(args, flag) is not None:
-            raise UsageError(f"--{flag} needs --robustness")
+            raise UsageError(f"--{flag} needs --robustness or --per-object")
     env = _make_env(options, render_mode="rgb_array" if args.video else None, camera=args.camera)
     summary, _ = record_rollouts(env, policy, args.episodes or 100, args.seed, video=args.video,
                                  video_episodes=args.video_episodes, description="evaluate")  # fmt: skip
@@ -290,24 +297,32 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 def _robustness(args: argparse.Namespace, policy: RunPolicy, options: EnvOptions) -> int:
     import hashlib
 
-    from prosthetic_grasp.experiments.studies.robustness import robustness_table, run_robustness
+    from prosthetic_grasp.experiments.studies.robustness import robustness_table, run_per_object, run_robustness
     from prosthetic_grasp.experiments.training.trained_policy import run_policy_file
 
+    study = "--robustness" if args.robustness else "--per-object"
     if args.video:
-        raise UsageError("--video and --robustness cannot be combined")
+        raise UsageError(f"--video and {study} cannot be combined")
+    if args.per_object and args.families is not None:
+        raise UsageError("--families needs --robustness")
     workers = args.workers or 1
     _check_workers(workers)
     run_dir = Path(args.run_dir)
     key = hashlib.sha256(run_policy_file(run_dir, args.checkpoint).read_bytes()).hexdigest()[:16]
     try:
-        rows = run_robustness(run_dir, policy, options, args.episodes or 30, args.seed, args.families, workers, key)
+        if args.per_object:
+            rows = run_per_object(run_dir, policy, options, args.episodes or 30, args.seed, workers, key)
+        else:
+            rows = run_robustness(run_dir, policy, options, args.episodes or 30, args.seed, args.families, workers,
+                                  key)  # fmt: skip
     except ValueError as exc:
         raise UsageError(_flag_message(exc)) from None
     if args.json:
         print(json.dumps(rows))
     else:
         print(robustness_table(rows))
-        print(f"files: {run_dir / 'robustness.json'}, {run_dir / 'robustness.png'}")
+        files = ("objects.json",) if args.per_object else ("robustness.json", "robustness.png")
+        print("files: " + ", ".join(str(run_dir / f) for f in files))
     return 0
 
 

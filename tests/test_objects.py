@@ -113,3 +113,45 @@ def test_the_robustness_grid_has_the_catalogue_as_a_family():
     (row,) = measure_cell(EnvOptions(objects="ycb"), ("object_radius", 1, "2-3 cm", GRID["object_radius"][0][1]),
                           expert, 1, 0)  # fmt: skip
     assert row["episodes"] == 1
+
+
+def test_the_object_expert_acts_as_the_member_chosen_for_the_item_it_holds():
+    from prosthetic_grasp.experiments.studies.solvability import FAMILY, member_index
+    from prosthetic_grasp.expert.scripted_expert import OBJECT_MEMBERS, ObjectExpert
+
+    assert set(OBJECT_MEMBERS) == set(CATALOGUE)
+    assert all(FAMILY[member_index(v)] == {**FAMILY[0], **v} for v in OBJECT_MEMBERS.values())
+    demonstrator = ObjectExpert()
+    for options, member in ((EnvOptions(objects="plum"), ScriptedExpert(**OBJECT_MEMBERS["plum"])),
+                            (EnvOptions(), ScriptedExpert())):  # fmt: skip
+        env = ProstheticGraspEnv(options)
+        obs, info = env.reset(seed=3)
+        for _ in range(200):
+            assert info.get("object") == (options.objects or None)  # every step names the item carried
+            action = demonstrator(obs, info)
+            assert np.array_equal(action, member.act(info))
+            obs, _, _, _, info = env.step(action)
+    assert demonstrator.critical_distance == max(v.get("critical_distance", 0.15) for v in OBJECT_MEMBERS.values())
+
+
+def test_the_daily_preset_trains_across_the_catalogue_and_evaluates_per_object(tmp_path, capsys):
+    from prosthetic_grasp.experiments.training.config import make_config
+
+    config = make_config("daily")
+    assert (config.env.objects, config.expert, config.twin_q, config.bc_weight) == ("ycb", "object", True, 1.0)
+    run = tmp_path / "daily"
+    assert main(["train", "--preset", "daily", "--no-progress", "--out", str(run), "--frames", "300",
+                 "--learning-starts", "100", "--epoch-frames", "150", "--test-episodes", "1"]) == 0  # fmt: skip
+    capsys.readouterr()
+    argv = ["evaluate", str(run), "--per-object", "--objects", "peach,mug", "--episodes", "2", "--json"]
+    assert main(argv) == 0
+    rows = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert [(r["label"], r["policy"]) for r in rows] == [
+        (item, policy) for item in ("peach", "mug") for policy in ("trained", "expert", "object expert")]
+    assert all(r["episodes"] == 2 for r in rows) and json.loads((run / "objects.json").read_text()) == rows
+    assert len(list((run / "object_cells").glob("*/object-*.json"))) == 2  # kept, so the study resumes
+    refused = ((["--objects", ""], "--per-object needs objects"), (["--robustness"], "two studies"),
+               (["--families", "tremor"], "--families needs"))  # fmt: skip
+    for extra, needle in refused:
+        assert main(["evaluate", str(run), "--per-object", *extra]) == 2
+        assert needle in capsys.readouterr().err

@@ -544,6 +544,8 @@ class ProstheticGraspEnv(gym.Env):
             "episode_return": self._episode_return,
             "time": self._steps * sc.CONTROL_TIMESTEP,
         }
+        if self._catalogue:  # which item of daily life this episode carries (what a demonstrator may read)
+            info["object"] = self.world["object"]
         if self._sensed is not None:
             vector = self._sense(vector, info, self._sensed)
         if self.palm_camera is None:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -77,3 +77,73 @@ class ScriptedExpert:
 
     def __call__(self, obs: np.ndarray, info: Mapping[str, Any]) -> np.ndarray:
         return self.act(info)
+
+
+_SOFT = {"gain": 2.0, "h_open": 0.0, "h_closed": 1.0, "critical_distance": 0.15}  # open, close fully, gently
+_FIRM = {"gain": 4.0, "h_open": 0.0, "h_closed": 1.0, "critical_distance": 0.15, "close_distance": 0.12}
+OBJECT_MEMBERS: dict[str, dict[str, float]] = {
+    "chips_can": {**_SOFT, "close_distance": 0.075},
+    "master_chef_can": {**_SOFT, "h_closed": 0.8, "critical_distance": 0.3, "close_distance": 0.075},
+    "cracker_box": {**_SOFT, "h_closed": 0.8, "critical_distance": 0.3, "close_distance": 0.12},
+    "bleach_cleanser": {**_SOFT, "h_closed": 0.8, "critical_distance": 0.3, "close_distance": 0.12},
+    "apple": {**_SOFT, "close_distance": 0.12},
+    "lemon": {**_SOFT, "close_distance": 0.12},
+    "tennis_ball": {**_SOFT, "close_distance": 0.12},
+    "orange": {**_FIRM, "critical_distance": 0.3, "close_distance": 0.075},
+    "plum": {**_FIRM, "h_open": 0.2, "critical_distance": 0.3, "close_distance": 0.075},
+    "racquetball": {**_FIRM, "h_open": 0.2, "close_distance": 0.075},
+    **{name: _FIRM for name in ("sugar_box", "tomato_soup_can", "mustard_bottle", "tuna_fish_can", "pudding_box",
+                                "gelatin_box", "potted_meat_can", "banana", "peach", "mug")},
+}
+"""For each YCB item (env/objects.py), the expert-family member (experiments/studies/solvability.py) that lifted it
+most often in `prosthetic-grasp solvable --objects ycb --episodes 30` (seeds 70,000,000-70,000,029,
+docs/data/objects/solvable_objects.csv), ties going to the member best over all items (`_FIRM`, 63 %)."""
+
+
+@dataclass(frozen=True)
+class ObjectExpert:
+    """The expert `"object"`: for the item being carried (`info["object"]`), the family member best on it
+    (`OBJECT_MEMBERS`); on the paper's cylinder (no `"object"` in info), the paper's expert.
+
+    It knows which item it holds, which a prosthesis does not: a demonstrator for training, not a controller.
+    """
+
+    n_actions: int = 1
+    default: ScriptedExpert = field(init=False)
+    members: dict[str, ScriptedExpert] = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "default", ScriptedExpert(n_actions=self.n_actions))
+        members = {k: ScriptedExpert(**v, n_actions=self.n_actions) for k, v in OBJECT_MEMBERS.items()}
+        object.__setattr__(self, "members", members)
+
+    @property
+    def critical_distance(self) -> float:
+        """The largest d_c of its members: below it, every member may be closing."""
+        return max(e.critical_distance for e in (self.default, *self.members.values()))
+
+    def expert_for(self, info: Mapping[str, Any]) -> ScriptedExpert:
+        """The member that acts on the episode of `info`."""
+        return self.members.get(info.get("object", ""), self.default)
+
+    def is_closing(self, info: Mapping[str, Any]) -> bool:
+        return self.expert_for(info).is_closing(info)
+
+    def act(self, info: Mapping[str, Any]) -> np.ndarray:
+        return self.expert_for(info).act(info)
+
+    def __call__(self, obs: np.ndarray, info: Mapping[str, Any]) -> np.ndarray:
+        return self.act(info)
+
+
+EXPERTS: tuple[str, ...] = (*EXPERT_PRESETS, "object")
+"""The names `make_expert` (and the training option `expert`) accept."""
+
+
+def make_expert(name: str, n_actions: int = 1) -> ScriptedExpert | ObjectExpert:
+    """The expert named `name`: a preset of `ScriptedExpert`, or `"object"`, the member chosen per item."""
+    if name == "object":
+        return ObjectExpert(n_actions=n_actions)
+    if name not in EXPERT_PRESETS:
+        raise ValueError(f"unknown expert {name!r}; choose one of {', '.join(EXPERTS)}")
+    return ScriptedExpert.preset(name, n_actions=n_actions)

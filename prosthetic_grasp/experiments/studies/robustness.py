@@ -155,6 +155,13 @@ def expert_policy(n_actions: int) -> Policy:
     return ScriptedExpert(n_actions=n_actions)
 
 
+def object_expert_policy(n_actions: int) -> Policy:
+    """The expert `"object"`, the family member best on each item (picklable, as `expert_policy`)."""
+    from prosthetic_grasp.expert.scripted_expert import ObjectExpert
+
+    return ObjectExpert(n_actions=n_actions)
+
+
 def robustness_grid(
     env_options: EnvOptions,
     policies: dict[str, Callable[[int], Policy]],
@@ -180,6 +187,28 @@ def robustness_grid(
             an interrupted grid resumes; a cell of another grid (episodes, seed, options, policies) is redone.
     """
     cells = grid_cells(list(families or families_for(env_options.transport, env_options.obs_set)))
+    return measure_cells(env_options, cells, policies, episodes, seed, progress, workers, cells_dir)
+
+
+def object_cells(options: EnvOptions) -> list[Cell]:
+    """One cell per catalogue item of `options.objects` ("object", i, name): `evaluate --per-object`."""
+    items = [item.name for item in options.catalogue()]
+    if not items:
+        raise ValueError("--per-object needs objects: the run's own (train --objects) or --objects ycb|NAME,...")
+    return [("object", i, name, {"objects": name}) for i, name in enumerate(items, start=1)]
+
+
+def measure_cells(
+    env_options: EnvOptions,
+    cells: Sequence[Cell],
+    policies: dict[str, Callable[[int], Policy]],
+    episodes: int,
+    seed: int,
+    progress: bool = True,
+    workers: int = 1,
+    cells_dir: Path | None = None,
+) -> list[dict[str, Any]]:
+    """`robustness_grid`'s rows for any `cells` (the grid's, or `object_cells`), resumable from `cells_dir`."""
     base = env_options.replace(randomization="")
     spec = json.loads(json.dumps({"episodes": episodes, "seed": seed, "options": base.as_dict(),
                                   "policies": sorted(policies)}))  # fmt: skip
@@ -192,7 +221,7 @@ def robustness_grid(
         if saved.get("spec") == spec:
             done[i] = saved["rows"]
     todo = [i for i in range(len(cells)) if i not in done]
-    bar = tqdm(total=len(cells), initial=len(done), desc="robustness", unit="cell", disable=not progress)
+    bar = tqdm(total=len(cells), initial=len(done), desc="cells", unit="cell", disable=not progress)
 
     def finish(k: int, rows: list[dict[str, Any]]) -> None:
         done[todo[k]] = rows
@@ -231,6 +260,28 @@ def run_robustness(
     rows = robustness_grid(options, policies, episodes, seed, chosen, workers=workers, cells_dir=cells_dir)
     atomic_write_text(run_dir / "robustness.json", json.dumps(rows, indent=1))
     robustness_png(rows, run_dir / "robustness.png", title=f"{run_dir.name}: success under perturbations")
+    return rows
+
+
+def run_per_object(
+    run_dir: Path,
+    policy: Policy,
+    options: EnvOptions,
+    episodes: int = 30,
+    seed: int = 50_000_000,
+    workers: int = 1,
+    policy_key: str = "policy",
+) -> list[dict[str, Any]]:
+    """`evaluate --per-object`: the run's `policy`, the paper's expert and the expert `"object"` on each item of
+    `options.objects`, the same `episodes` seeds for every item and policy, written to RUN_DIR/objects.json.
+    Finished items are kept in RUN_DIR/object_cells/<policy_key>/, so a study started again resumes."""
+    cells = object_cells(options)
+    ProstheticGraspEnv(options).close()  # a bad option fails here, before any episode
+    policies: dict[str, Callable[[int], Policy]] = {
+        "trained": SamePolicy(policy), "expert": expert_policy, "object expert": object_expert_policy}
+    cells_dir = run_dir / "object_cells" / policy_key
+    rows = measure_cells(options, cells, policies, episodes, seed, workers=workers, cells_dir=cells_dir)
+    atomic_write_text(run_dir / "objects.json", json.dumps(rows, indent=1))
     return rows
 
 

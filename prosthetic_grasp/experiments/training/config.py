@@ -8,7 +8,7 @@ from typing import Any
 
 from prosthetic_grasp.env.observations import PIXEL_OBS_SETS
 from prosthetic_grasp.env.options import OPTION_NAMES, EnvOptionError, EnvOptions, option
-from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS
+from prosthetic_grasp.expert.scripted_expert import EXPERTS
 from prosthetic_grasp.system_info import bf16_supported
 
 
@@ -22,14 +22,16 @@ class TrainConfig:
 
     preset: str = option(
         "paper",
-        "named starting point: paper (Table II, the paper's algorithm), fast (beyond the paper) or human "
-        "(recorded reaches of every shipped subject)",
+        "named starting point: paper (Table II, the paper's algorithm), fast (beyond the paper), human "
+        "(recorded reaches of every shipped subject) or daily (every YCB item of --objects ycb)",
     )
     seed: int = option(0, "seed of networks, replay sampling and environments")
     env: EnvOptions = field(default_factory=EnvOptions, metadata={"help": "the environment's options (env/options.py)"})
     beta: float = option(0.3, "demo-use ratio: floor(beta M) of each minibatch comes from the expert buffer")
     expert: str = option(
-        "paper", "the scripted expert that fills D': paper (eq. 5 as published) or reach (chosen on recorded reaches)"
+        "paper",
+        "the scripted expert that fills D': paper (eq. 5 as published), reach (chosen on recorded reaches), open "
+        "(fully open while approaching) or object (the member of the expert family best on each item of --objects)",
     )
     expert_dataset: str = option(
         "", "fill the expert buffer from this Minari dataset ('prosthetic-grasp demos') instead of live expert steps"
@@ -105,20 +107,25 @@ def split_settings(values: dict[str, Any]) -> tuple[dict[str, Any], dict[str, An
     return values, env
 
 
+FAST: dict[str, Any] = dict(
+    twin_q=True,
+    learn_alpha=True,
+    critic_layer_norm=True,
+    bc_weight=1.0,
+    expert_starts=0.5,
+    episodes=100,
+    test_every_epochs=2,
+    checkpoint_every_epochs=2,
+)
+"""The fast preset's learner: twin critics with LayerNorm, a learned temperature, behaviour cloning with a
+Q-filter, half the episodes started from expert states, tests every 2 epochs (ablations in docs/benchmarks.md)."""
+
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
-    # Beyond the paper (ablations in docs/benchmarks.md): twin critics with LayerNorm, a learned temperature,
-    # behaviour cloning with a Q-filter, half the episodes started from expert states, tests every 2 epochs.
-    "fast": dict(
-        twin_q=True,
-        learn_alpha=True,
-        critic_layer_norm=True,
-        bc_weight=1.0,
-        expert_starts=0.5,
-        episodes=100,
-        test_every_epochs=2,
-        checkpoint_every_epochs=2,
-    ),
+    "fast": FAST,  # beyond the paper
+    # Objects of daily life (docs/results.md, "A generalist"): the fast learner on every YCB item, each reset
+    # drawing one, demonstrated by the family member best on the item drawn.
+    "daily": {**FAST, "objects": "ycb", "expert": "object", "episodes": 600},
     # Real reaches (docs/differences.md, "The `human` preset"): the recorded reaches of all shipped
     # subjects (narrow them with subjects=...), the expert chosen on recorded reaches, 600 agent episodes.
     "human": dict(transport="human", expert="reach", episodes=600),
@@ -185,8 +192,8 @@ def validate(c: TrainConfig) -> None:
 
     if c.preset not in PRESETS:
         raise bad("preset", f"choose one of {', '.join(PRESETS)}")
-    if c.expert not in EXPERT_PRESETS:
-        raise bad("expert", f"choose one of {', '.join(EXPERT_PRESETS)}")
+    if c.expert not in EXPERTS:
+        raise bad("expert", f"choose one of {', '.join(EXPERTS)}")
     if c.env.obs_set in PIXEL_OBS_SETS:
         raise ConfigError(f"obs_set={c.env.obs_set} (the palm camera) is learned by distillation: train a state "
                           "policy (O0-O5), then 'prosthetic-grasp distill RUN_DIR --out DIR'")  # fmt: skip

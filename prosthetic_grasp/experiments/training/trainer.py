@@ -45,7 +45,7 @@ from prosthetic_grasp.experiments.training.checkpoint import (
 )
 from prosthetic_grasp.experiments.training.config import ConfigError, TrainConfig
 from prosthetic_grasp.experiments.training.trained_policy import policy_payload
-from prosthetic_grasp.expert.scripted_expert import ScriptedExpert
+from prosthetic_grasp.expert.scripted_expert import make_expert
 
 BUFFERS: tuple[str, ...] = ("rollout_buffer", "expert_buffer")
 """The trainer's replay buffers, D and D' (checkpointed as segments under these names)."""
@@ -129,7 +129,7 @@ class Trainer:
         assert isinstance(agent_env.observation_space, spaces.Box)  # a state set: validate() refuses O6
         n_obs, n_act = agent_env.observation_space.shape[0], agent_env.action_space.shape[0]
         self.agent = SAC(n_obs, n_act, sac_settings(c), seed=c.seed)
-        self.expert = ScriptedExpert.preset(c.expert, n_actions=n_act)
+        self.expert = make_expert(c.expert, n_actions=n_act)
         self.rollout_buffer = ReplayBuffer(c.buffer_size, n_obs, n_act)
         self.expert_buffer = ReplayBuffer(c.buffer_size, n_obs, n_act)
         self.normalizer = ObservationNormalizer(n_obs, enabled=c.normalize_obs)
