@@ -417,11 +417,13 @@ def _figure_parser(sub: argparse._SubParsersAction) -> None:
     from prosthetic_grasp.experiments.figures import FIGURES
 
     p = sub.add_parser("figure", help="Fig. 2 (frames of a grasp) or Fig. 3 (state space) from a trained run")
-    p.add_argument("kind", choices=FIGURES, help="frames: four frames of a successful grasp; state-space: h vs d")
+    p.add_argument("kind", choices=FIGURES, help="frames: four frames of a successful grasp (with several --objects, "
+                   "one lifted frame per item: RUN_DIR/fig2_objects.png); state-space: h vs d")  # fmt: skip
     _add_run_flags(p)
     p.add_argument("--episodes", type=_positive_int, default=10, help="state-space: episodes of each policy")
     p.add_argument("--seed", type=int, default=60_000_000, help="seed of the first episode")
-    p.add_argument("--out", default=None, help="PNG to write (default RUN_DIR/fig2_frames.png or fig3_state_space.png)")
+    p.add_argument("--out", default=None,
+                   help="PNG to write (default RUN_DIR/fig2_frames.png, fig2_objects.png or fig3_state_space.png)")
     p.add_argument("--camera", default="overview", choices=SCENE_CAMERAS,
                    help="frames: the camera that shows the grasp (palm: what the hand's own camera sees)")  # fmt: skip
     _add_env_flags(p, "the run's own")
@@ -429,14 +431,22 @@ def _figure_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_figure(args: argparse.Namespace) -> int:
-    from prosthetic_grasp.experiments.figures import NoGraspError, grasp_frames_figure, state_space_figure
+    from prosthetic_grasp.experiments.figures import (
+        NoGraspError,
+        grasp_frames_figure,
+        object_frames_figure,
+        state_space_figure,
+    )
 
     _check_file("--out", args.out, (".png",))
     run_dir = Path(args.run_dir)
     policy = _load_policy(args)
     options = _env_options(args, policy.env_options, trained=True)
     _make_env(options).close()  # a bad option fails here, before any episode
-    if args.kind == "frames":
+    if args.kind == "frames" and len(options.catalogue()) > 1:
+        out = object_frames_figure(policy, options, args.seed, Path(args.out or run_dir / "fig2_objects.png"),
+                                   camera=args.camera, title=f"{run_dir.name}: each item lifted")  # fmt: skip
+    elif args.kind == "frames":
         try:
             out = grasp_frames_figure(policy, options, args.seed, Path(args.out or run_dir / "fig2_frames.png"),
                                       camera=args.camera)  # fmt: skip

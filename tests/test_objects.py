@@ -155,3 +155,15 @@ def test_the_daily_preset_trains_across_the_catalogue_and_evaluates_per_object(t
     for extra, needle in refused:
         assert main(["evaluate", str(run), "--per-object", *extra]) == 2
         assert needle in capsys.readouterr().err
+
+
+def test_figure_frames_shows_each_item_lifted(tmp_path):
+    from PIL import Image
+
+    from prosthetic_grasp.experiments.figures import object_frames_figure
+    from prosthetic_grasp.expert.scripted_expert import ObjectExpert
+
+    out = object_frames_figure(ObjectExpert(), EnvOptions(objects="tennis_ball,tuna_fish_can"), 0, tmp_path / "f.png")
+    picture = np.asarray(Image.open(out).convert("L"), dtype=float)
+    left, right = picture[:, : picture.shape[1] // 5], picture[:, picture.shape[1] // 5 : 2 * picture.shape[1] // 5]
+    assert left.std() > 20 and right.std() < left.std() / 2  # the ball lifted; the tuna can (out of reach) blank

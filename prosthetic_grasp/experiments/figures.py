@@ -1,12 +1,15 @@
-"""The paper's figures of one policy: Fig. 2 (four frames of a grasp) and Fig. 3 (closure against distance)."""
+"""The paper's figures of one policy: Fig. 2 (four frames of a grasp; one lifted frame per object of daily life)
+and Fig. 3 (closure against distance)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.env.options import EnvOptions
-from prosthetic_grasp.experiments.plots import state_space_png
+from prosthetic_grasp.experiments.plots import state_space_png, tiles_png
 from prosthetic_grasp.experiments.rollout import Policy, find_grasp, run_episodes, write_frame_strip
 from prosthetic_grasp.expert import ScriptedExpert
 
@@ -30,6 +33,25 @@ def grasp_frames_figure(policy: Policy, options: EnvOptions, seed: int, out: Pat
     if grasp is None:
         raise NoGraspError(f"the policy succeeded in none of {GRASP_TRIES} episodes: no grasp to show")
     return write_frame_strip(grasp.frames, out)
+
+
+def object_frames_figure(policy: Policy, options: EnvOptions, seed: int, out: Path, camera: str = "overview",
+                         title: str = "") -> Path:  # fmt: skip
+    """Fig. 2 for the objects of daily life: for each item of `options.objects`, the last frame (lifted) of the
+    policy's first success among seeds seed .. seed + 19 with that item, or a blank tile where none succeeds."""
+    tiles: list[tuple[np.ndarray | None, str]] = []
+    for item in options.catalogue():
+        env = ProstheticGraspEnv(options.replace(objects=item.name), render_mode="rgb_array", camera=camera)
+        try:
+            grasp = find_grasp(env, policy, seeds=range(seed, seed + GRASP_TRIES))
+        finally:
+            env.close()
+        if grasp is None:
+            tiles.append((None, f"{item.name}\n(no success in {GRASP_TRIES} episodes)"))
+        else:
+            tiles.append((grasp.frames[-1], f"{item.name}\n(seed {grasp.seed})"))
+    tiles_png(tiles, out, title=title or "Each item lifted (the last frame of the first success)")
+    return out
 
 
 def state_space_figure(policy: Policy, options: EnvOptions, episodes: int, seed: int, out: Path, title: str) -> Path:

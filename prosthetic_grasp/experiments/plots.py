@@ -1,4 +1,4 @@
-"""Figures: the learning curve of a run."""
+"""Figures: the learning curve of a run, the state space, picture tiles."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -81,3 +82,18 @@ def state_space_png(groups: dict[str, list], path: Path, title: str = "") -> Non
     ax.legend(fontsize=8)
     ax.set_title(title, fontsize=10)
     save_figure(fig, path)
+
+
+def tiles_png(tiles: Sequence[tuple[np.ndarray | None, str]], path: Path, title: str = "", columns: int = 5) -> None:
+    """Pictures in a grid, each with its caption; None is a blank tile."""
+    shape = next((image.shape for image, _ in tiles if image is not None), (300, 400, 3))
+    n_rows = max(1, -(-len(tiles) // columns))
+    fig, axes = plt.subplots(n_rows, columns, figsize=(3.2 * columns, 2.7 * n_rows), squeeze=False)
+    for ax, (image, caption) in zip(axes.flat, tiles):
+        ax.imshow(image if image is not None else np.full(shape, 255, np.uint8))
+        ax.set_title(caption, fontsize=9)
+    for ax in axes.flat:
+        ax.axis("off")
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    save_figure(fig, path, dpi=70)
