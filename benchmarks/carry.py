@@ -51,22 +51,15 @@ def table_push(carry: str) -> float:
     """The largest hand-table normal force (N) while the wrist goes 5 cm into the table."""
     env = ProstheticGraspEnv(carry=carry)
     env.reset(seed=0)
-    m, d = env.model, env.data
+    d = env.data
     start = d.mocap_pos[env._mocap_id].copy()
     path = np.repeat(start[None], 151, axis=0)
     path[:, 2] = np.linspace(start[2], -0.05, 151)
     env.transport = PathTransport(path, np.tile(d.mocap_quat[env._mocap_id], (151, 1)))
-    table, force, peak = m.geom("table").id, np.zeros(6), 0.0
+    peak = 0.0
     for _ in range(200):
         env.step(np.array([-1.0]))
-        total = 0.0
-        for i in range(d.ncon):
-            c = d.contact[i]
-            other = c.geom2 if c.geom1 == table else c.geom1 if c.geom2 == table else -1
-            if other >= 0 and m.body_rootid[m.geom_bodyid[other]] == env._hand_body:
-                mujoco.mj_contactForce(m, d, i, force)
-                total += force[0]
-        peak = max(peak, total)
+        peak = max(peak, env.table_force())
     return peak
 
 

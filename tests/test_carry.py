@@ -17,19 +17,6 @@ from prosthetic_grasp.expert import ScriptedExpert
 COMPLIANT = dict(transport="human", carry="compliant")
 
 
-def _hand_table_force(env: ProstheticGraspEnv) -> float:
-    """Sum of the normal forces between the hand and the table now (N)."""
-    m, d = env.model, env.data
-    table, force, total = m.geom("table").id, np.zeros(6), 0.0
-    for i in range(d.ncon):
-        c = d.contact[i]
-        other = c.geom2 if c.geom1 == table else c.geom1 if c.geom2 == table else -1
-        if other >= 0 and m.body_rootid[m.geom_bodyid[other]] == env._hand_body:
-            mujoco.mj_contactForce(m, d, i, force)
-            total += force[0]
-    return total
-
-
 def _tracking_errors(env: ProstheticGraspEnv, seed: int) -> tuple[list[float], list[float]]:
     """Palm-to-wrist distance (m) and angle (rad) at every step of an episode with nothing in the way."""
     env.reset(seed=seed)
@@ -74,7 +61,7 @@ def test_pushed_into_the_table_the_contact_force_stays_under_the_limit(limit):
         pushes = []
         for _ in range(200):
             env.step(np.array([-1.0]))
-            pushes.append(_hand_table_force(env))
+            pushes.append(env.table_force())
         forces[carry] = pushes
         if carry == "compliant":
             assert env.data.xpos[env._hand_body][2] > 0.04  # resting on the table, not through it

@@ -495,6 +495,18 @@ class ProstheticGraspEnv(gym.Env):
         flex = (self.data.qpos[self._proximal_qadr] - self._proximal_open) * self._inv_proximal_span
         return max(flex.tolist())  # Python's max beats ndarray.max on five values
 
+    def table_force(self) -> float:
+        """The sum of the normal forces between the hand and the table now (N): how hard the hand presses on it."""
+        m, d = self.model, self.data
+        table, force, total = m.geom("table").id, np.zeros(6), 0.0
+        for i in range(d.ncon):
+            c = d.contact[i]
+            other = c.geom2 if c.geom1 == table else c.geom1 if c.geom2 == table else -1
+            if other >= 0 and m.body_rootid[m.geom_bodyid[other]] == self._hand_body:
+                mujoco.mj_contactForce(m, d, i, force)
+                total += force[0]
+        return total
+
     def _state_layout(self, obs_set: str) -> list[tuple[str, int, int]]:
         """(element, start, stop) of each element of state observation set `obs_set`, cached."""
         if obs_set not in self._layouts:

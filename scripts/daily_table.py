@@ -1,0 +1,66 @@
+"""The per-object table of docs/results.md ("A generalist"): policies of several seeds side by side per item.
+
+    python scripts/daily_table.py docs/data/objects/solvable_objects.csv \\
+        generalist=docs/data/daily/daily-seed0.json,docs/data/daily/daily-seed1.json,... \\
+        paper-world=docs/data/daily/fast-seed0.json,...
+
+Each JSON is a run's RUN_DIR/objects.json (`prosthetic-grasp evaluate RUN --per-object`; the same seeds for every
+run). Columns: the oracle of the expert family (from the `solvable --objects` table: the seeds the object expert
+was chosen on), the paper's expert and the object expert (from the first file: they are the same in every file),
+then each group's median over its seeds, each seed's rate, and the 95 % Wilson interval of its pooled episodes.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import sys
+
+import numpy as np
+
+from prosthetic_grasp.experiments.studies.solvability import member_success, read_table
+from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
+
+
+def rates(path: str, policy: str) -> dict[str, tuple[int, int]]:
+    """item -> (successes, episodes) of `policy` in one objects.json."""
+    with open(path) as f:
+        rows = [r for r in json.load(f) if r["policy"] == policy]
+    return {r["label"]: (round(r["success_rate"] * r["episodes"]), r["episodes"]) for r in rows}
+
+
+def main(oracle_csv: str, groups: list[str]) -> int:
+    table = read_table(oracle_csv)
+    matrix = member_success(table)
+    oracle = {item: float(matrix[np.array([r["object"] == item for r in table])].max(1).mean())
+              for item in dict.fromkeys(r["object"] for r in table)}  # fmt: skip
+    named = {label: files.split(",") for label, files in (g.split("=", 1) for g in groups)}
+    first = next(iter(named.values()))[0]
+    scripted = {p: rates(first, p) for p in ("expert", "object expert")}
+    runs = {label: [rates(f, "trained") for f in files] for label, files in named.items()}
+    header = ["object", "oracle", "paper's expert", "object expert"]
+    header += [f"{g} (median; seeds; pooled 95 %)" for g in runs]
+    print("| " + " | ".join(header) + " |\n|" + "---|" * len(header))
+    medians: dict[str, list[float]] = {g: [] for g in runs}
+    for item in scripted["expert"]:
+        cells = [item, f"{oracle.get(item, float('nan')):.0%}"]
+        cells += [f"{scripted[p][item][0] / scripted[p][item][1]:.0%}" for p in scripted]
+        for group, seeds in runs.items():
+            each = [s[item][0] / s[item][1] for s in seeds]
+            low, high = wilson_interval(sum(s[item][0] for s in seeds), sum(s[item][1] for s in seeds))
+            medians[group].append(statistics.median(each))
+            cells.append(f"**{statistics.median(each):.0%}**; {' '.join(f'{e:.0%}' for e in each)}; "
+                         f"[{100 * low:.0f}, {100 * high:.0f}]")  # fmt: skip
+        print("| " + " | ".join(cells) + " |")
+    targets = [i for i, item in enumerate(scripted["expert"]) if oracle.get(item, 0) >= 0.9]
+    for group, values in medians.items():
+        met = sum(values[i] >= 0.9 for i in targets)
+        print(f"{group}: mean of medians {np.mean(values):.1%}; at >= 90 % on {met} of the {len(targets)} items the "
+              f"oracle grasps at >= 90 %")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    if len(sys.argv) < 3:
+        sys.exit("usage: python scripts/daily_table.py SOLVABLE_OBJECTS.csv LABEL=objects.json[,...] ...")
+    sys.exit(main(sys.argv[1], sys.argv[2:]))
