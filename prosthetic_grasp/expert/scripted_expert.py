@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -100,7 +100,6 @@ most often in `prosthetic-grasp solvable --objects ycb --episodes 30` (seeds 70,
 docs/data/objects/solvable_objects.csv), ties going to the member best over all items (`_FIRM`, 63 %)."""
 
 
-@dataclass(frozen=True)
 class ObjectExpert:
     """The expert `"object"`: for the item being carried (`info["object"]`), the family member best on it
     (`OBJECT_MEMBERS`); on the paper's cylinder (no `"object"` in info), the paper's expert.
@@ -108,14 +107,10 @@ class ObjectExpert:
     It knows which item it holds, which a prosthesis does not: a demonstrator for training, not a controller.
     """
 
-    n_actions: int = 1
-    default: ScriptedExpert = field(init=False)
-    members: dict[str, ScriptedExpert] = field(init=False)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "default", ScriptedExpert(n_actions=self.n_actions))
-        members = {k: ScriptedExpert(**v, n_actions=self.n_actions) for k, v in OBJECT_MEMBERS.items()}
-        object.__setattr__(self, "members", members)
+    def __init__(self, n_actions: int = 1) -> None:
+        self.n_actions = n_actions
+        self.default = ScriptedExpert(n_actions=n_actions)
+        self.members = {name: ScriptedExpert(**v, n_actions=n_actions) for name, v in OBJECT_MEMBERS.items()}
 
     @property
     def critical_distance(self) -> float:
