@@ -210,6 +210,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
         f"test return {row['test_return']:.1f}, test success {row['test_success']:.0%}, "
         f"best test success {trainer.best_test_success:.0%}, {row['wall_time_s'] / 60:.1f} min"
     )
+    if trainer.diverged_episodes:
+        print(f"{trainer.diverged_episodes} episodes diverged (MuJoCo's warning): each ended there as a failure")
     print(f"files: {run_dir}/policy.pt, best_policy.pt, metrics.csv, learning_curve.png, checkpoints/, tensorboard/")
     return 0
 

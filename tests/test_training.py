@@ -240,6 +240,28 @@ def test_nan_loss_stops_with_a_named_error_keeping_the_last_checkpoint(tmp_path,
     assert ckpts and load_checkpoint(ckpts[0])["counters"]["frames"] == 400
 
 
+def test_an_episode_whose_physics_diverges_ends_there_and_training_goes_on(tmp_path, monkeypatch, capsys):
+    """A world that MuJoCo cannot integrate in one episode (a heavy box pinched at an edge) ends that episode
+    as a failure; the run finishes, and the transitions before it are kept."""
+    from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
+
+    t = Trainer(make_config(seed=0, **TINY), tmp_path / "run")
+    agent_env, step, calls = t.agent_stream.env, ProstheticGraspEnv.step, [0]
+
+    def diverging_once(env, action):
+        calls[0] += env is agent_env
+        if env is agent_env and calls[0] == 150:
+            raise PhysicsDivergenceError("MuJoCo found NaN in control step 150")
+        return step(env, action)
+
+    monkeypatch.setattr(ProstheticGraspEnv, "step", diverging_once)
+    t.run(progress=False)
+    assert t.diverged_episodes == 1 and t.frames == TINY["frames"]
+    assert t.rollout_buffer.added == TINY["frames"] - 1  # every agent step but the one that diverged
+    assert "an episode diverged and ends there (MuJoCo found NaN in control step 150)" in capsys.readouterr().err
+    assert load_checkpoint(list_checkpoints(tmp_path / "run")[0])["counters"]["diverged_episodes"] == 1
+
+
 @pytest.mark.slow
 def test_shortened_paper_run_learns_to_grasp_far_more_often_than_random(tmp_path):
     from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv

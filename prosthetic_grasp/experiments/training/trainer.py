@@ -27,7 +27,7 @@ from tqdm import tqdm
 from prosthetic_grasp.agent.normalization import ObservationNormalizer
 from prosthetic_grasp.agent.replay_buffer import ReplayBuffer, sample_mixed
 from prosthetic_grasp.agent.sac import SAC, SACSettings
-from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
 from prosthetic_grasp.env.hands import load_hand
 from prosthetic_grasp.experiments.atomic_files import (
     atomic_write_bytes,
@@ -156,6 +156,7 @@ class Trainer:
         self._segments: dict[str, list[dict[str, Any]]] = {name: [] for name in BUFFERS}  # saved so far
         self._q_warned = False
         self.wall_time = 0.0
+        self.diverged_episodes = 0  # episodes whose physics diverged (ended there, as failures)
 
     # ------------------------------------------------------------------------------------------
     # Collection.
@@ -196,10 +197,16 @@ class Trainer:
         self._step(stream, buffer, action)
 
     def _step(self, stream: _Stream, buffer: ReplayBuffer, action: np.ndarray) -> None:
-        observed, reward, terminated, truncated, info = stream.env.step(action)
-        next_obs = cast(np.ndarray, observed)  # a state set (validate() refuses O6)
-        buffer.add(stream.obs, action, reward, next_obs, terminated)  # D' stores the action the expert executed
-        self.normalizer.update(next_obs)
+        try:
+            observed, reward, terminated, truncated, info = stream.env.step(action)
+            next_obs = cast(np.ndarray, observed)  # a state set (validate() refuses O6)
+        except PhysicsDivergenceError as exc:  # the episode ends here, a failure; its transitions so far are kept
+            self.diverged_episodes += 1
+            print(f"warning: {self.run_dir.name}: an episode diverged and ends there ({exc})", file=sys.stderr)
+            next_obs, reward, terminated, truncated, info = stream.obs, 0.0, True, False, {"is_success": False}
+        else:
+            buffer.add(stream.obs, action, reward, next_obs, terminated)  # D' stores the action the expert executed
+            self.normalizer.update(next_obs)
         stream.episode_return += reward
         if terminated or truncated:
             stream.episodes += 1
@@ -244,9 +251,16 @@ class Trainer:
             return self.agent.act(self.normalizer(obs), deterministic=True)
 
         seed = c.seed + TEST_SEED_OFFSET + 1000 * self.tests
-        episodes = [run_episode(self.test_env, mean_action, seed + i) for i in range(c.test_episodes)]
-        returns = [e.episode_return for e in episodes]
-        successes = [e.success for e in episodes]
+        returns, successes = [], []
+        for i in range(c.test_episodes):
+            try:
+                episode = run_episode(self.test_env, mean_action, seed + i)
+            except PhysicsDivergenceError:  # a failure
+                returns.append(0.0)
+                successes.append(False)
+            else:
+                returns.append(episode.episode_return)
+                successes.append(episode.success)
         self.tests += 1
         return float(np.mean(returns)) if returns else 0.0, float(np.mean(successes)) if successes else 0.0
 
@@ -370,7 +384,8 @@ class Trainer:
             "torch_rng": torch.get_rng_state(),
             "streams": pickle.dumps((self.agent_stream, self.expert_stream)),
             "counters": {"frames": self.frames, "tests": self.tests, "wall_time": self.wall_time,
-                         "best_test_success": self.best_test_success, "best_test_return": self.best_test_return},
+                         "best_test_success": self.best_test_success, "best_test_return": self.best_test_return,
+                         "diverged_episodes": self.diverged_episodes},
             "recent": (list(self.recent_returns), list(self.recent_success)),
             "last_losses": self.last_losses,
             "metrics": self.metrics,
@@ -400,6 +415,7 @@ class Trainer:
         self.frames, self.tests = counters["frames"], counters["tests"]
         self.wall_time, self.best_test_success = counters["wall_time"], counters["best_test_success"]
         self.best_test_return = counters.get("best_test_return", -math.inf)
+        self.diverged_episodes = counters.get("diverged_episodes", 0)
         self.recent_returns = deque(state["recent"][0], maxlen=10)
         self.recent_success = deque(state["recent"][1], maxlen=10)
         self.last_losses = state["last_losses"]
