@@ -4,10 +4,14 @@
         generalist=docs/data/daily/daily-seed0.json,docs/data/daily/daily-seed1.json,... \\
         paper-world=docs/data/daily/fast-seed0.json,...
 
+    python scripts/daily_table.py --grid generalist=docs/data/daily/daily-seed0-robustness.json,...
+
 Each JSON is a run's RUN_DIR/objects.json (`prosthetic-grasp evaluate RUN --per-object`; the same seeds for every
 run). Columns: the oracle of the expert family (from the `solvable --objects` table: the seeds the object expert
 was chosen on), the paper's expert and the object expert (from the first file: they are the same in every file),
 then each group's median over its seeds, each seed's rate, and the 95 % Wilson interval of its pooled episodes.
+With --grid, the files are RUN_DIR/robustness.json (`evaluate --robustness`): per cell, the paper's expert and
+each group's median and seeds, and the cells of levels 1-2 below 90 %.
 """
 
 from __future__ import annotations
@@ -60,7 +64,36 @@ def main(oracle_csv: str, groups: list[str]) -> int:
     return 0
 
 
+def grid(groups: list[str]) -> int:
+    runs: dict[str, list[dict[tuple[str, int, str], float]]] = {}
+    for label, files in (g.split("=", 1) for g in groups):
+        runs[label] = []
+        for path in files.split(","):
+            with open(path) as f:
+                runs[label].append({(r["family"], r["level"], r["policy"]): r["success_rate"] for r in json.load(f)})
+    with open(groups[0].split("=", 1)[1].split(",")[0]) as f:
+        cells = [(r["family"], r["level"], r["label"]) for r in json.load(f) if r["policy"] == "expert"]
+    first = next(iter(runs.values()))[0]
+    header = ["family", "level", "paper's expert"] + [f"{g} (median; seeds)" for g in runs]
+    print("| " + " | ".join(header) + " |\n|" + "---|" * len(header))
+    misses: dict[str, list[str]] = {g: [] for g in runs}
+    for family, level, label in cells:
+        row = [family, label, f"{first[family, level, 'expert']:.0%}"]
+        for group, seeds in runs.items():
+            each = [rates[family, level, "trained"] for rates in seeds]
+            median = statistics.median(each)
+            row.append(f"**{median:.0%}**; {' '.join(f'{e:.0%}' for e in each)}")
+            if level in (1, 2) and median < 0.9:
+                misses[group].append(f"{family} {label}")
+        print("| " + " | ".join(row) + " |")
+    for group, below in misses.items():
+        print(f"{group}: {len(below)} cells of levels 1-2 below 90 %: {', '.join(below)}")
+    return 0
+
+
 if __name__ == "__main__":
+    if len(sys.argv) >= 3 and sys.argv[1] == "--grid":
+        sys.exit(grid(sys.argv[2:]))
     if len(sys.argv) < 3:
         sys.exit("usage: python scripts/daily_table.py SOLVABLE_OBJECTS.csv LABEL=objects.json[,...] ...")
     sys.exit(main(sys.argv[1], sys.argv[2:]))
