@@ -211,7 +211,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
         f"best test success {trainer.best_test_success:.0%}, {row['wall_time_s'] / 60:.1f} min"
     )
     if trainer.diverged_episodes:
-        print(f"{trainer.diverged_episodes} episodes diverged (MuJoCo's warning): each ended there as a failure")
+        n = trainer.diverged_episodes
+        print(f"{n} episode{'s' if n > 1 else ''} diverged (MuJoCo's warning), ended there as failures")
     print(f"files: {run_dir}/policy.pt, best_policy.pt, metrics.csv, learning_curve.png, checkpoints/, tensorboard/")
     return 0
 
