@@ -1,8 +1,8 @@
 """The per-object table of docs/results.md ("A generalist"): policies of several seeds side by side per item.
 
     python scripts/daily_table.py docs/data/objects/solvable_objects.csv \\
-        generalist=docs/data/daily/daily-seed0.json,docs/data/daily/daily-seed1.json,... \\
-        paper-world=docs/data/daily/fast-seed0.json,...
+        generalist=docs/data/daily/daily-seed0-objects.json,docs/data/daily/daily-seed1-objects.json,... \\
+        paper-world=docs/data/daily/fast-seed0-objects.json,...
 
     python scripts/daily_table.py --grid generalist=docs/data/daily/daily-seed0-robustness.json,...
 

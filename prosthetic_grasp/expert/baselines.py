@@ -33,20 +33,14 @@ def scripted_policy(name: str, n_actions: int, seed: int = 0) -> Callable[[np.nd
     """A scripted policy by name (`SCRIPTED_POLICIES`): expert (the paper's), reach-expert (the expert preset
     chosen on recorded reaches), open-expert (the paper's, fingers fully open on the approach: the authors'
     hand), object-expert (per item of --objects, the family member best on it), random (seeded) or close."""
-    from prosthetic_grasp.expert.scripted_expert import ScriptedExpert
+    from prosthetic_grasp.expert.scripted_expert import make_expert
 
     if name not in SCRIPTED_POLICIES:
         raise ValueError(f"unknown policy {name!r}; choose one of {', '.join(SCRIPTED_POLICIES)}")
     if name == "expert":
-        return ScriptedExpert(n_actions=n_actions)
-    if name == "reach-expert":
-        return ScriptedExpert.preset("reach", n_actions=n_actions)
-    if name == "open-expert":
-        return ScriptedExpert.preset("open", n_actions=n_actions)
-    if name == "object-expert":
-        from prosthetic_grasp.expert.scripted_expert import ObjectExpert
-
-        return ObjectExpert(n_actions=n_actions)
+        return make_expert("paper", n_actions)
+    if name.endswith("-expert"):  # reach-expert, open-expert, object-expert: the training option expert's names
+        return make_expert(name.removesuffix("-expert"), n_actions)
     return RandomPolicy(n_actions=n_actions, seed=seed) if name == "random" else AlwaysClosePolicy(n_actions=n_actions)
 
 

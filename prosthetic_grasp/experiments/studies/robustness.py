@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +23,7 @@ from prosthetic_grasp.experiments.atomic_files import atomic_write_text
 from prosthetic_grasp.experiments.plots import plt, save_figure
 from prosthetic_grasp.experiments.rollout import Policy, run_episode
 from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
+from prosthetic_grasp.expert.scripted_expert import make_expert
 
 # family -> levels 1..3 as (label, randomization options or environment arguments).
 GRID: dict[str, list[tuple[str, dict[str, Any]]]] = {
@@ -155,13 +157,6 @@ def expert_policy(n_actions: int) -> Policy:
     return ScriptedExpert(n_actions=n_actions)
 
 
-def object_expert_policy(n_actions: int) -> Policy:
-    """The expert `"object"`, the family member best on each item (picklable, as `expert_policy`)."""
-    from prosthetic_grasp.expert.scripted_expert import ObjectExpert
-
-    return ObjectExpert(n_actions=n_actions)
-
-
 def robustness_grid(
     env_options: EnvOptions,
     policies: dict[str, Callable[[int], Policy]],
@@ -278,7 +273,7 @@ def run_per_object(
     cells = object_cells(options)
     ProstheticGraspEnv(options).close()  # a bad option fails here, before any episode
     policies: dict[str, Callable[[int], Policy]] = {
-        "trained": SamePolicy(policy), "expert": expert_policy, "object expert": object_expert_policy}
+        "trained": SamePolicy(policy), "expert": expert_policy, "object expert": partial(make_expert, "object")}
     cells_dir = run_dir / "object_cells" / policy_key
     rows = measure_cells(options, cells, policies, episodes, seed, workers=workers, cells_dir=cells_dir)
     atomic_write_text(run_dir / "objects.json", json.dumps(rows, indent=1))
