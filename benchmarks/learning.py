@@ -4,7 +4,8 @@ Each (setting, seed) is one `prosthetic-grasp train` run directory under --out; 
 resumed, a finished one is only read, so the benchmark can be stopped and started again. Settings:
   paper       the paper preset (Table II, beta 0.3)
   rl-only     the same with beta 0 (no expert buffer)
-  fast        the fast preset; fast-no-* and fast-utd2 / fast-bf16 are its ablations
+  fast        the fast preset; fast-no-* and fast-utd2 / fast-bf16 are its ablations, fast-process the same
+              with collection in a second process (run it with --workers 1: it takes both cores)
 
     python benchmarks/learning.py --settings paper rl-only --seeds 0 1 2 --episodes 500 --workers 2
     python benchmarks/learning.py --settings fast --seeds 0 1 2 3 4 --workers 2
@@ -37,6 +38,7 @@ SETTINGS = {
     "fast-no-twin-alpha": ["--preset", "fast", "--twin-q", "false", "--learn-alpha", "false"],
     "fast-utd2": ["--preset", "fast", "--gradient-steps", "2"],
     "fast-bf16": ["--preset", "fast", "--bf16"],
+    "fast-process": ["--preset", "fast", "--collector", "process"],  # collection in a second process
     "paper-tested-often": ["--preset", "paper", "--episodes", "200", "--test-every-epochs", "2"],
 }
 

@@ -192,7 +192,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
             if changed:
                 raise UsageError(f"--resume keeps the run's saved config; drop {flag_name(changed[0])}")
             trainer, resumed = resume_run(Path(args.resume), overrides.get("episodes"), overrides.get("frames"))
-            print(f"resuming {trainer.run_dir} at {trainer.frames} frames, {trainer.agent_stream.episodes} episodes"
+            print(f"resuming {trainer.run_dir} at {trainer.frames} frames, {trainer.agent_episodes} episodes"
                   if resumed else f"no valid checkpoint in {trainer.run_dir}: starting it from the beginning",
                   file=sys.stderr)  # fmt: skip
         else:

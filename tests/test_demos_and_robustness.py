@@ -58,7 +58,7 @@ def test_training_fills_the_expert_buffer_from_the_dataset(dataset, tmp_path):
     assert np.array_equal(buf.action[:n], arrays["action"])
     assert np.array_equal(buf.reward[:n], arrays["reward"].astype(np.float32))
     trainer.run(progress=False)
-    assert trainer.expert_stream.episodes == 0 and buf.size == n  # no live expert steps
+    assert trainer.expert_episodes == 0 and buf.size == n  # no live expert steps
 
 
 def test_demos_cli_and_bad_input(tmp_path, capsys):

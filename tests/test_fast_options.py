@@ -95,7 +95,7 @@ def test_expert_starts_hand_over_before_the_grasp_and_fill_the_expert_buffer(tmp
     t = Trainer(make_config(seed=2, **SMALL, expert_starts=1.0), tmp_path / "run")
     lead = t.agent_stream.expert_lead
     assert t.expert.critical_distance <= lead <= 1.0
-    t._collect(t.agent_stream, t.rollout_buffer, expert=False)
+    t._collect(agent=True)
     # The expert led (into D') until the hand came within the drawn distance; then the agent took one step.
     led = t.expert_buffer.size
     assert led >= 1 and t.rollout_buffer.size == 1 and t.agent_stream.env._steps == led + 1
@@ -103,7 +103,7 @@ def test_expert_starts_hand_over_before_the_grasp_and_fill_the_expert_buffer(tmp
     assert t.agent_stream.expert_lead == 0.0
     # Without the option no episode is led.
     plain = Trainer(make_config(seed=2, **SMALL), tmp_path / "plain")
-    plain._collect(plain.agent_stream, plain.rollout_buffer, expert=False)
+    plain._collect(agent=True)
     assert plain.expert_buffer.size == 0 and plain.rollout_buffer.size == 1
 
 
@@ -177,7 +177,7 @@ def test_fast_preset_learns_to_grasp_within_100_episodes(tmp_path):
     out = tmp_path / "fast"
     assert main(["train", "--no-progress", "--preset", "fast", "--seed", "1", "--out", str(out)]) == 0
     trainer = Trainer(make_config("fast", seed=1), out)
-    assert trainer.resume() and trainer.agent_stream.episodes == 100
+    assert trainer.resume() and trainer.agent_episodes == 100
     learned = run_episodes(ProstheticGraspEnv(), TrainedPolicy.from_file(out / "best_policy.pt"), 30, seed=4242,
                            progress=False)  # fmt: skip
     assert learned.success_rate >= 0.8

@@ -191,6 +191,7 @@ def test_training_process_killed_at_a_random_moment_resumes_and_matches(tmp_path
         (["--frames", "0"], "frames=0"),
         (["--episodes", "0"], "episodes=0"),
         (["--no-such-field", "3"], "unrecognized arguments: --no-such-field"),
+        (["--collector", "threads"], "collector='threads' is not allowed: choose one of inline, process"),
     ],
 )
 def test_bad_config_is_one_line_exit_2_before_any_work(tmp_path, flags, needle):
@@ -201,6 +202,56 @@ def test_bad_config_is_one_line_exit_2_before_any_work(tmp_path, flags, needle):
     assert needle in proc.stderr and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_collection_in_a_second_process_is_reproducible_and_resumes_bit_for_bit(tmp_path, monkeypatch):
+    """--collector process: the same schedule of gradient steps as the inline loop, every run of a seed alike,
+    and a run stopped between checkpoints finishes exactly like the uninterrupted one."""
+    import multiprocessing
+
+    inline = Trainer(make_config(seed=1, **TINY), tmp_path / "inline")
+    inline.run(progress=False)
+    full = Trainer(make_config(seed=1, collector="process", **TINY), tmp_path / "full")
+    full.run(progress=False)
+    assert full.agent.updates == inline.agent.updates and full.frames == inline.frames
+    assert full.rollout_buffer.added == inline.rollout_buffer.added
+    assert not torch.equal(_params(full), _params(inline))  # it acts one update behind: another trajectory
+    assert not multiprocessing.active_children()  # the second process is gone
+
+    first = Trainer(make_config(seed=1, collector="process", **TINY), tmp_path / "split")
+    iteration = first._iteration
+
+    def interrupted():
+        if first.frames == 450:
+            raise KeyboardInterrupt
+        iteration()
+
+    monkeypatch.setattr(first, "_iteration", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        first.run(progress=False)
+    assert not multiprocessing.active_children()
+    random.seed(99), np.random.seed(99), torch.manual_seed(99)
+    second = Trainer(make_config(seed=1, collector="process", **TINY), tmp_path / "split")
+    assert second.resume() and second.frames == 400
+    second.run(progress=False)
+    assert torch.equal(_params(full), _params(second))
+    np.testing.assert_array_equal(full.rollout_buffer.obs, second.rollout_buffer.obs)
+    np.testing.assert_array_equal(full.expert_buffer.action, second.expert_buffer.action)
+    strip = [{k: v for k, v in r.items() if k != "wall_time_s"} for r in full.metrics]
+    assert strip == [{k: v for k, v in r.items() if k != "wall_time_s"} for r in second.metrics]
+
+
+def test_a_second_process_needs_a_core_of_its_own(monkeypatch):
+    from prosthetic_grasp.experiments.training import config as config_module
+    from prosthetic_grasp.experiments.training.config import ConfigError
+
+    monkeypatch.setattr(config_module, "usable_cores", lambda: 2)
+    with pytest.raises(ConfigError, match=r"torch_threads=2, and this machine has 2 core\(s\): use torch_threads=1"):
+        make_config(collector="process", torch_threads=2)
+    monkeypatch.setattr(config_module, "usable_cores", lambda: 1)
+    with pytest.raises(ConfigError, match="has 1 core\\(s\\): use collector=inline"):
+        make_config(collector="process")
+    make_config(collector="inline")
 
 
 def test_existing_run_is_not_overwritten_without_resume(tmp_path, capsys):

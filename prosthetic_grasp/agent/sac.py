@@ -71,6 +71,16 @@ def check_finite(total: torch.Tensor, losses: dict[str, torch.Tensor], updates: 
         raise TrainingDivergedError(f"loss became non-finite at update {updates}: {values}")
 
 
+def policy_action(
+    policy: TanhGaussianPolicy, obs: np.ndarray, generator: torch.Generator, deterministic: bool = False
+) -> np.ndarray:
+    """The policy's action for one normalized observation: a sample (noise from `generator`) or the mean."""
+    with torch.no_grad():
+        x = torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0)
+        a = policy.mean_action(x) if deterministic else policy.sample(x, generator)[0]
+    return a.squeeze(0).numpy()
+
+
 class SAC:
     """Networks, optimizers and the gradient step of Algorithm 1."""
 
@@ -100,10 +110,7 @@ class SAC:
 
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
         """An action for one normalized observation."""
-        with torch.no_grad():
-            x = torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0)
-            a = self.policy.mean_action(x) if deterministic else self.policy.sample(x, self.generator)[0]
-        return a.squeeze(0).numpy()
+        return policy_action(self.policy, obs, self.generator, deterministic)
 
     def losses(self, batch: Batch) -> dict[str, torch.Tensor]:
         """J_V (eq. 1), J_Q (eqs. 2-3), J_pi (eq. 4) and, where on, the behaviour-cloning and temperature

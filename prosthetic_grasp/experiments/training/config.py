@@ -9,7 +9,7 @@ from typing import Any
 from prosthetic_grasp.env.observations import PIXEL_OBS_SETS
 from prosthetic_grasp.env.options import OPTION_NAMES, EnvOptionError, EnvOptions, option
 from prosthetic_grasp.expert.scripted_expert import EXPERTS
-from prosthetic_grasp.system_info import bf16_supported
+from prosthetic_grasp.system_info import bf16_supported, usable_cores
 
 
 class ConfigError(ValueError):
@@ -74,6 +74,11 @@ class TrainConfig:
     checkpoint_every_epochs: int = option(10, "write a checkpoint every this many epochs")
     keep_checkpoints: int = option(3, "how many of the newest checkpoints to keep")
     torch_threads: int = option(1, "PyTorch CPU threads (1 is fastest for these small networks on 2 cores)")
+    collector: str = option(
+        "inline",
+        "where experience is collected: inline (the paper's sequential loop) or process (a second process on a "
+        "second core, acting with the policy of one iteration's gradient steps before, while this one updates)",
+    )
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready (config.json): the learning settings, and the environment's under "env"."""
@@ -86,6 +91,9 @@ class TrainConfig:
         """From a saved config.json (fields it lacks keep their defaults, retired ones are dropped), validated."""
         return make_config(**{k: v for k, v in values.items() if k not in RETIRED_FIELDS})
 
+
+COLLECTORS: tuple[str, ...] = ("inline", "process")
+"""Where experience is collected: in the training loop itself, or in a second process (collection.py)."""
 
 RETIRED_FIELDS: tuple[str, ...] = ("fused_update",)
 """Fields of older config.json files that no longer exist (0.3: the stacked update, now the one SAC)."""
@@ -244,6 +252,13 @@ def validate(c: TrainConfig) -> None:
         raise bad("expert_starts", "is a probability: must be in [0, 1]")
     if c.bc_weight > 0 and c.beta == 0:
         raise ConfigError(f"bc_weight={c.bc_weight} clones the expert samples of a batch: it needs beta > 0")
+    if c.collector not in COLLECTORS:
+        raise bad("collector", f"choose one of {', '.join(COLLECTORS)}")
+    cores = usable_cores()
+    if c.collector == "process" and c.torch_threads + 1 > cores:
+        fix = f"use torch_threads={cores - 1} or collector=inline" if cores > 1 else "use collector=inline"
+        raise ConfigError(f"collector=process needs a core of its own beside torch_threads={c.torch_threads}, and "
+                          f"this machine has {cores} core(s): {fix}")  # fmt: skip
     if c.bf16 and not bf16_supported():
         raise ConfigError("bf16 needs a CPU with AVX512-BF16 or AMX; this one has neither: drop --bf16")
     if c.expert_dataset:

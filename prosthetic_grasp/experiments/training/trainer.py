@@ -15,9 +15,8 @@ import sys
 import time
 from collections import deque
 from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any, cast
+from typing import IO, Any
 
 import numpy as np
 import torch
@@ -42,6 +41,14 @@ from prosthetic_grasp.experiments.training.checkpoint import (
     prune_checkpoints,
     save_checkpoint,
     write_segment,
+)
+from prosthetic_grasp.experiments.training.collection import (
+    ACTOR_SEED_OFFSET,
+    ActorProcess,
+    ActorStart,
+    Collector,
+    Stream,
+    draw_expert_lead,
 )
 from prosthetic_grasp.experiments.training.config import ConfigError, TrainConfig
 from prosthetic_grasp.experiments.training.trained_policy import policy_payload
@@ -90,16 +97,7 @@ def _n_actions(config: TrainConfig) -> int:
     return 1 if config.env.action_mode == "synergy" else load_hand(config.env.hand).n_fingers
 
 
-@dataclass
-class _Stream:
-    """One environment collecting transitions: its env, current observation and info, episode tallies."""
-
-    env: ProstheticGraspEnv
-    obs: np.ndarray
-    info: dict
-    episodes: int = 0
-    episode_return: float = 0.0
-    expert_lead: float = 0.0  # the expert acts while the normalized distance is above this (0: never)
+_Stream = Stream  # the streams' class before 0.5 (collection.py), named by the checkpoints of then
 
 
 class _StreamUnpickler(pickle.Unpickler):
@@ -136,11 +134,20 @@ class Trainer:
         self.test_env = make_env(c)
 
         obs, info = agent_env.reset(seed=c.seed)
-        self.agent_stream = _Stream(agent_env, obs, info, expert_lead=self._draw_expert_lead())
+        agent_stream = Stream(agent_env, obs, info, expert_lead=self._draw_expert_lead())
         obs, info = expert_env.reset(seed=c.seed + EXPERT_SEED_OFFSET)
-        self.expert_stream = _Stream(expert_env, obs, info)
-        self.normalizer.update(self.agent_stream.obs)
-        self.normalizer.update(self.expert_stream.obs)
+        expert_stream = Stream(expert_env, obs, info)
+        self.collector = Collector(
+            agent_stream, expert_stream, self.expert, self._policy_action, self._draw_expert_lead, sink=self
+        )
+        self.normalizer.update(agent_stream.obs)
+        self.normalizer.update(expert_stream.obs)
+        self.agent_episodes = self.expert_episodes = 0
+        # The action noise of collection in a second process (collector="process"), where the agent's own
+        # generator serves the updates only.
+        self.actor_generator = torch.Generator().manual_seed(c.seed + ACTOR_SEED_OFFSET)
+        self._actor: ActorProcess | None = None
+        self._pending_updates = 0  # gradient steps owed to the last collected iteration (collector="process")
         if c.expert_dataset:
             self._fill_expert_buffer(c.expert_dataset)
 
@@ -179,46 +186,118 @@ class Trainer:
         return self.agent.act(self.normalizer(obs))
 
     def _draw_expert_lead(self) -> float:
-        """For an expert-state start, the normalized distance at which the agent takes over; else 0.
+        return draw_expert_lead(self.config.expert_starts, self.expert.critical_distance, self.starts_rng)
 
-        Drawn uniformly between the expert's closing distance and 1, so the agent always makes the grasp.
-        """
-        if self.config.expert_starts <= 0 or self.starts_rng.random() >= self.config.expert_starts:
-            return 0.0
-        return float(self.starts_rng.uniform(self.expert.critical_distance, 1.0))
+    @property
+    def agent_stream(self) -> Stream:
+        return self.collector.agent_stream
 
-    def _collect(self, stream: _Stream, buffer: ReplayBuffer, expert: bool) -> None:
-        """One step of `stream`; for the agent, first the expert's lead of an expert-state start (into D')."""
-        if not expert:
-            while stream.info["normalized_distance"] > stream.expert_lead > 0:
-                self._step(stream, self.expert_buffer, self.expert(stream.obs, stream.info))
-            stream.expert_lead = 0.0
-        action = self.expert(stream.obs, stream.info) if expert else self._policy_action(stream.obs)
-        self._step(stream, buffer, action)
+    @property
+    def expert_stream(self) -> Stream:
+        return self.collector.expert_stream
 
-    def _step(self, stream: _Stream, buffer: ReplayBuffer, action: np.ndarray) -> None:
-        try:
-            observed, reward, terminated, truncated, info = stream.env.step(action)
-            next_obs = cast(np.ndarray, observed)  # a state set (validate() refuses O6)
-        except PhysicsDivergenceError as exc:  # the episode ends here, a failure; its transitions so far are kept
-            self.diverged_episodes += 1
-            print(f"warning: {self.run_dir.name}: an episode diverged and ends there ({exc})", file=sys.stderr)
-            next_obs, reward, terminated, truncated, info = stream.obs, 0.0, True, False, {"is_success": False}
+    def _collect(self, agent: bool) -> None:
+        """One step of the agent's stream (after the expert's lead of an expert-state start) or the expert's."""
+        self.collector.collect(agent)
+
+    # The collector's sink (collection.Sink): what each step hands over.
+    def store(
+        self, into_expert: bool, obs: np.ndarray, action: np.ndarray, reward: float, next_obs: np.ndarray,
+        terminated: bool,
+    ) -> None:  # fmt: skip
+        """A transition into D' (`into_expert`: it holds the action the expert executed) or D."""
+        (self.expert_buffer if into_expert else self.rollout_buffer).add(obs, action, reward, next_obs, terminated)
+
+    def observe(self, obs: np.ndarray) -> None:
+        self.normalizer.update(obs)
+
+    def episode_ended(self, agent: bool, episode_return: float, success: bool) -> None:
+        if agent:
+            self.agent_episodes += 1
+            self.recent_returns.append(episode_return)
+            self.recent_success.append(success)
         else:
-            buffer.add(stream.obs, action, reward, next_obs, terminated)  # D' stores the action the expert executed
-            self.normalizer.update(next_obs)
-        stream.episode_return += reward
-        if terminated or truncated:
-            stream.episodes += 1
-            if stream is self.agent_stream:
-                self.recent_returns.append(stream.episode_return)
-                self.recent_success.append(bool(info["is_success"]))
-                stream.expert_lead = self._draw_expert_lead()
-            stream.episode_return = 0.0
-            observed, info = stream.env.reset()
-            next_obs = cast(np.ndarray, observed)
-            self.normalizer.update(next_obs)
-        stream.obs, stream.info = next_obs, info
+            self.expert_episodes += 1
+
+    def diverged(self, message: str) -> None:
+        self.diverged_episodes += 1
+        print(f"warning: {self.run_dir.name}: an episode diverged and ends there ({message})", file=sys.stderr)
+
+    # One iteration of Algorithm 1.
+    def _expert_steps(self) -> int:
+        """Live expert steps per iteration (none without D', or when D' comes from a dataset)."""
+        c = self.config
+        return c.expert_steps if c.beta > 0 and not c.expert_dataset else 0
+
+    def _iteration(self) -> None:
+        """The agent's steps into D, the expert's into D', then the gradient steps."""
+        c = self.config
+        if self._actor is not None:
+            self._pipelined_iteration(self._actor)
+            return
+        for _ in range(c.policy_steps):
+            self._collect(agent=True)
+            self.frames += 1
+        for _ in range(self._expert_steps()):
+            self._collect(agent=False)
+        if self.frames >= c.learning_starts:
+            for _ in range(c.gradient_steps):
+                self._gradient_step()
+
+    def _pipelined_iteration(self, actor: ActorProcess) -> None:
+        """The same with collection in the second process: while it takes this iteration's steps with the
+        policy as it is now, the previous iteration's gradient steps run here, so the acting policy is one
+        iteration's gradient steps behind the inline loop's; then the steps are replayed into D, D' and the
+        normalizer in the order they happened, which the gradient steps of the next iteration see."""
+        c = self.config
+        actor.collect(self.agent.policy, c.policy_steps, self._expert_steps())
+        self._run_pending_updates()
+        for name, args in actor.receive():
+            getattr(self, name)(*args)  # the Sink methods above
+        self.frames += c.policy_steps
+        if self.frames >= c.learning_starts:
+            self._pending_updates += c.gradient_steps
+
+    def _run_pending_updates(self) -> None:
+        while self._pending_updates > 0:
+            self._gradient_step()
+            self._pending_updates -= 1
+
+    def _start_actor(self) -> None:
+        """Collection in a second process from exactly where this trainer's collector is."""
+        self._actor = ActorProcess(
+            ActorStart(
+                config=self.config, streams=pickle.dumps((self.agent_stream, self.expert_stream)),
+                starts_rng=self.starts_rng.bit_generator.state, normalizer=self.normalizer.state_dict(),
+                generator=self.actor_generator.get_state(),
+            ),
+            self.agent.policy,
+        )  # fmt: skip
+
+    def _stop_actor(self, adopt: bool) -> None:
+        """Stop the second process; with `adopt`, first take its streams and generators back into this one."""
+        if self._actor is None:
+            return
+        try:
+            if adopt:
+                self._run_pending_updates()
+                self._load_collection(*self._actor.state())
+        finally:
+            self._actor.close()
+            self._actor = None
+
+    def _collection_state(self) -> tuple[bytes, Mapping[str, Any], torch.Tensor]:
+        """(pickled streams, the starts' generator state, the second process's action-noise state)."""
+        if self._actor is not None:
+            return self._actor.state()
+        streams = pickle.dumps((self.agent_stream, self.expert_stream))
+        return streams, self.starts_rng.bit_generator.state, self.actor_generator.get_state()
+
+    def _load_collection(self, streams: bytes, starts_rng: Mapping[str, Any], actor_generator: torch.Tensor) -> None:
+        agent_stream, expert_stream = _StreamUnpickler(io.BytesIO(streams)).load()
+        self.collector.agent_stream, self.collector.expert_stream = agent_stream, expert_stream
+        self.starts_rng.bit_generator.state = starts_rng
+        self.actor_generator.set_state(actor_generator)
 
     def _gradient_step(self) -> None:
         c = self.config
@@ -266,7 +345,7 @@ class Trainer:
 
     def _progress(self) -> int:
         """How much of the budget is spent, in its unit (frames or agent episodes)."""
-        return self.frames if self.config.frames is not None else self.agent_stream.episodes
+        return self.frames if self.config.frames is not None else self.agent_episodes
 
     def done(self) -> bool:
         """Whether the budget is spent."""
@@ -289,17 +368,11 @@ class Trainer:
         self._writer = self._tensorboard()
         started = time.perf_counter() - self.wall_time
         try:
+            if c.collector == "process":
+                self._start_actor()
             while not self.done():  # Algorithm 1, one iteration per pass
                 before = self._progress()
-                for _ in range(c.policy_steps):
-                    self._collect(self.agent_stream, self.rollout_buffer, expert=False)
-                    self.frames += 1
-                if c.beta > 0 and not c.expert_dataset:
-                    for _ in range(c.expert_steps):
-                        self._collect(self.expert_stream, self.expert_buffer, expert=True)
-                if self.frames >= c.learning_starts:
-                    for _ in range(c.gradient_steps):
-                        self._gradient_step()
+                self._iteration()
                 bar.update(self._progress() - before)
                 if self.frames % c.epoch_frames < c.policy_steps:  # an epoch ended in this iteration
                     epoch = self.frames // c.epoch_frames
@@ -307,9 +380,10 @@ class Trainer:
                     if epoch % c.test_every_epochs == 0:
                         row = self._record_test(epoch)
                         bar.set_postfix(test_return=f"{row['test_return']:.1f}", success=f"{row['test_success']:.0%}",
-                                        episodes=self.agent_stream.episodes)  # fmt: skip
+                                        episodes=self.agent_episodes)  # fmt: skip
                     if epoch % c.checkpoint_every_epochs == 0:
                         self.save()
+            self._stop_actor(adopt=True)
             self.wall_time = time.perf_counter() - started
             if not self.metrics or self.metrics[-1]["frames"] != self.frames:
                 self._record_test(self.frames / c.epoch_frames)
@@ -317,6 +391,7 @@ class Trainer:
             self.save_policy(self.run_dir / "policy.pt")
             prune_checkpoints(self.run_dir, 1)  # a finished run keeps one checkpoint: enough to extend its budget
         finally:
+            self._stop_actor(adopt=False)
             bar.close()
             self._writer.close()
             self.unlock()
@@ -329,8 +404,8 @@ class Trainer:
         row = {
             "epoch": epoch,
             "frames": self.frames,
-            "agent_episodes": self.agent_stream.episodes,
-            "expert_episodes": self.expert_stream.episodes,
+            "agent_episodes": self.agent_episodes,
+            "expert_episodes": self.expert_episodes,
             "updates": self.agent.updates,
             "test_return": test_return,
             "test_success": test_success,
@@ -370,6 +445,7 @@ class Trainer:
     # Saving and resuming.
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to continue exactly where the run is."""
+        streams, starts_rng, actor_generator = self._collection_state()
         return {
             "config": self.config.as_dict(),
             "versions": package_versions(),
@@ -378,14 +454,16 @@ class Trainer:
             "segments": {name: list(segments) for name, segments in self._segments.items()},
             "normalizer": self.normalizer.state_dict(),
             "rng": self.rng.bit_generator.state,
-            "starts_rng": self.starts_rng.bit_generator.state,
+            "starts_rng": starts_rng,
+            "actor_generator": actor_generator,
             "python_rng": random.getstate(),
             "numpy_rng": np.random.get_state(),
             "torch_rng": torch.get_rng_state(),
-            "streams": pickle.dumps((self.agent_stream, self.expert_stream)),
+            "streams": streams,
             "counters": {"frames": self.frames, "tests": self.tests, "wall_time": self.wall_time,
                          "best_test_success": self.best_test_success, "best_test_return": self.best_test_return,
-                         "diverged_episodes": self.diverged_episodes},
+                         "diverged_episodes": self.diverged_episodes, "agent_episodes": self.agent_episodes,
+                         "expert_episodes": self.expert_episodes, "pending_updates": self._pending_updates},
             "recent": (list(self.recent_returns), list(self.recent_success)),
             "last_losses": self.last_losses,
             "metrics": self.metrics,
@@ -405,13 +483,18 @@ class Trainer:
             self._segments[name] = list(state["segments"][name])
         self.normalizer.load_state_dict(state["normalizer"])
         self.rng.bit_generator.state = state["rng"]
-        if "starts_rng" in state:
-            self.starts_rng.bit_generator.state = state["starts_rng"]
         random.setstate(state["python_rng"])
         np.random.set_state(state["numpy_rng"])
         torch.set_rng_state(state["torch_rng"])
-        self.agent_stream, self.expert_stream = _StreamUnpickler(io.BytesIO(state["streams"])).load()
+        self._load_collection(
+            state["streams"], state.get("starts_rng", self.starts_rng.bit_generator.state),
+            state.get("actor_generator", self.actor_generator.get_state()),
+        )  # fmt: skip
         counters = state["counters"]
+        # Checkpoints before 0.5 counted episodes in the streams.
+        self.agent_episodes = counters.get("agent_episodes", getattr(self.agent_stream, "episodes", 0))
+        self.expert_episodes = counters.get("expert_episodes", getattr(self.expert_stream, "episodes", 0))
+        self._pending_updates = counters.get("pending_updates", 0)
         self.frames, self.tests = counters["frames"], counters["tests"]
         self.wall_time, self.best_test_success = counters["wall_time"], counters["best_test_success"]
         self.best_test_return = counters.get("best_test_return", -math.inf)
@@ -463,7 +546,7 @@ class Trainer:
         """The policy with its observation normalization, for evaluation and export."""
         payload = policy_payload(
             self.agent.policy.state_dict(), self.normalizer, self.config.as_dict(), frames=self.frames,
-            agent_episodes=self.agent_stream.episodes, versions=package_versions(),
+            agent_episodes=self.agent_episodes, versions=package_versions(),
         )  # fmt: skip
         buf = io.BytesIO()
         torch.save(payload, buf)
