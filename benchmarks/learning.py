@@ -39,6 +39,7 @@ SETTINGS = {
     "fast-utd2": ["--preset", "fast", "--gradient-steps", "2"],
     "fast-bf16": ["--preset", "fast", "--bf16"],
     "fast-process": ["--preset", "fast", "--collector", "process"],  # collection in a second process
+    "fast-h128": ["--preset", "fast", "--hidden", "128"],  # smaller networks: cheaper updates
     "paper-tested-often": ["--preset", "paper", "--episodes", "200", "--test-every-epochs", "2"],
 }
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from prosthetic_grasp.cli import main
+from prosthetic_grasp.experiments.studies.process_pool import default_workers
 from prosthetic_grasp.experiments.studies.sweeps import make_trials, trial_dir
 
 TINY_SET = ["--set=learning_starts=100", "--set=epoch_frames=100", "--set=test_every_epochs=1",
@@ -86,6 +87,10 @@ def test_bad_sweep_input_is_refused_before_any_trial(tmp_path, capsys):
     assert main(["experiment", "fig4a", "--set", "lr=-1", "--out", str(out)]) == 2
     assert main(["experiment", "fig4a", "--set", "nonsense=1", "--out", str(out)]) == 2
     assert main(["experiment", "fig4b", "--set", "beta=0.5", "--out", str(out)]) == 2  # fig4b varies beta
+    capsys.readouterr()
+    all_cores = str(default_workers())
+    assert main(["experiment", "fig4a", "--set", "collector=process", "--workers", all_cores, "--out", str(out)]) == 2
+    assert "collector=process takes two cores a trial" in capsys.readouterr().err
     assert not out.exists()
 
 

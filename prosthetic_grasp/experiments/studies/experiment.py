@@ -100,19 +100,25 @@ def run_experiment(
 
     Args:
         base: train config settings for every trial (a budget, `test_episodes`, environment options, ...).
-        workers: trials at once (default: this machine's cores).
+        workers: trials at once (default: this machine's cores, half of them with collector=process).
         reuse: other sweep directories whose finished trials of the same config are taken instead of retrained.
         report_only: train nothing; write the results of the trials finished so far.
     Raises:
         ExperimentError: before anything is trained or written.
     """
     base = dict(base or {})
-    workers = workers or default_workers()
+    cores_a_trial = 2 if base.get("collector") == "process" else 1  # a second process collects for each trial
+    asked = workers
+    workers = workers or max(default_workers() // cores_a_trial, 1)
     out = Path(out or f"runs/{name}")
     sources = [Path(d) for d in reuse]
     if name not in EXPERIMENT_NAMES:
         raise ExperimentError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENT_NAMES)}")
     _check_engine(engine, workers, address)
+    if asked and address is None and workers * cores_a_trial > default_workers():
+        raise ExperimentError(f"collector=process takes two cores a trial: --workers {workers} would need "
+                              f"{2 * workers} of this machine's {default_workers()}; use --workers "
+                              f"{max(default_workers() // 2, 1)}")  # fmt: skip
     spec_base = base
     if name == human_loso.NAME:
         base = spec_base = {**human_loso.DEFAULT_BASE, **base}

@@ -156,13 +156,10 @@ def _actor_main(conn: Any, start: ActorStart, weights: torch.Tensor) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the trainer, which stops this process
     torch.set_num_threads(1)
     try:
-        from prosthetic_grasp.experiments.training.trainer import sac_settings
-
         c = start.config
         agent_stream, expert_stream = pickle.loads(start.streams)
-        s = sac_settings(c)
         n_obs, n_act = agent_stream.obs.shape[0], agent_stream.env.action_space.shape[0]
-        policy = TanhGaussianPolicy(n_obs, n_act, s.hidden, s.layers, bf16=s.bf16)
+        policy = TanhGaussianPolicy(n_obs, n_act, c.hidden, c.layers, bf16=c.bf16)  # the trainer's (sac_settings)
         policy.requires_grad_(False)
         normalizer = ObservationNormalizer(n_obs)
         normalizer.load_state_dict(start.normalizer)
