@@ -97,7 +97,7 @@ def _n_actions(config: TrainConfig) -> int:
     return 1 if config.env.action_mode == "synergy" else load_hand(config.env.hand).n_fingers
 
 
-_Stream = Stream  # the streams' class before 0.5 (collection.py), named by the checkpoints of then
+_Stream = Stream  # the class the checkpoints of before collection.py (2026-12-17) name for their streams
 
 
 class _StreamUnpickler(pickle.Unpickler):
@@ -491,7 +491,7 @@ class Trainer:
             state.get("actor_generator", self.actor_generator.get_state()),
         )  # fmt: skip
         counters = state["counters"]
-        # Checkpoints before 0.5 counted episodes in the streams.
+        # Checkpoints of before collection.py (2026-12-17) counted the episodes in their streams.
         self.agent_episodes = counters.get("agent_episodes", getattr(self.agent_stream, "episodes", 0))
         self.expert_episodes = counters.get("expert_episodes", getattr(self.expert_stream, "episodes", 0))
         self._pending_updates = counters.get("pending_updates", 0)
