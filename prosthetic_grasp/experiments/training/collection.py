@@ -26,6 +26,7 @@ from prosthetic_grasp.agent.networks import TanhGaussianPolicy
 from prosthetic_grasp.agent.normalization import ObservationNormalizer
 from prosthetic_grasp.agent.sac import policy_action
 from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
+from prosthetic_grasp.experiments.training.config import TrainConfig
 from prosthetic_grasp.expert.scripted_expert import make_expert
 
 ACTOR_SEED_OFFSET = 4_000_037  # the action noise of a second-process collector
@@ -118,11 +119,11 @@ class Collector:
 # Collection in a second process.
 @dataclass
 class ActorStart:
-    """What the second process needs to continue the trainer's collection exactly: the trainer's config
-    (a TrainConfig), its streams (pickled), the draws of expert-state starts, the normalizer and the actor's
+    """What the second process needs to continue the trainer's collection exactly: the trainer's config,
+    its streams (pickled), the draws of expert-state starts, the normalizer and the actor's
     action noise."""
 
-    config: Any
+    config: TrainConfig
     streams: bytes
     starts_rng: Mapping[str, Any]
     normalizer: dict
