@@ -241,6 +241,21 @@ def test_collection_in_a_second_process_is_reproducible_and_resumes_bit_for_bit(
     assert strip == [{k: v for k, v in r.items() if k != "wall_time_s"} for r in second.metrics]
 
 
+def test_a_failure_in_the_second_process_is_raised_in_the_trainer_with_its_traceback():
+    from prosthetic_grasp.experiments.training.collection import ActorProcess, ActorStart
+
+    policy = torch.nn.Linear(2, 2)
+    start = ActorStart(config=make_config(), streams=b"not a pickle", starts_rng={}, normalizer={},
+                       generator=torch.Generator().get_state())  # fmt: skip
+    actor = ActorProcess(start, policy)
+    try:
+        with pytest.raises(RuntimeError, match="(?s)the collecting process failed.*UnpicklingError"):
+            actor.collect(policy, 1, 1)
+            actor.receive()
+    finally:
+        actor.close()
+
+
 def test_a_second_process_needs_a_core_of_its_own(monkeypatch):
     from prosthetic_grasp.experiments.training import config as config_module
     from prosthetic_grasp.experiments.training.config import ConfigError

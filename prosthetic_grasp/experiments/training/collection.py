@@ -216,7 +216,7 @@ class ActorProcess:
         """Start one iteration's collection with the policy's current weights (returns at once)."""
         with torch.no_grad():
             self._weights.copy_(parameters_to_vector(policy.parameters()))
-        self._conn.send(("collect", agent_steps, expert_steps))
+        self._send(("collect", agent_steps, expert_steps))
 
     def receive(self) -> list[tuple[str, tuple]]:
         """The sink calls of the iteration started by `collect`, in order (waits for them)."""
@@ -224,8 +224,15 @@ class ActorProcess:
 
     def state(self) -> tuple[bytes, Mapping[str, Any], torch.Tensor]:
         """(pickled streams, the starts' generator state, the action noise's state) for a checkpoint."""
-        self._conn.send(("state",))
+        self._send(("state",))
         return cast(tuple, self._answer())
+
+    def _send(self, message: tuple) -> None:
+        try:
+            self._conn.send(message)
+        except (BrokenPipeError, ConnectionResetError):
+            self._answer()  # raises what the process reported before it ended, or that it died
+            raise
 
     def _answer(self) -> object:
         try:
