@@ -117,8 +117,8 @@ def run_experiment(
     _check_engine(engine, workers, address)
     if asked and address is None and workers * cores_a_trial > default_workers():
         raise ExperimentError(f"collector=process takes two cores a trial: --workers {workers} would need "
-                              f"{2 * workers} of this machine's {default_workers()}; use --workers "
-                              f"{max(default_workers() // 2, 1)}")  # fmt: skip
+                              f"{cores_a_trial * workers} of this machine's {default_workers()}; use --workers "
+                              f"{max(default_workers() // cores_a_trial, 1)}")  # fmt: skip
     spec_base = base
     if name == human_loso.NAME:
         base = spec_base = {**human_loso.DEFAULT_BASE, **base}

@@ -265,14 +265,10 @@ class Trainer:
 
     def _start_actor(self) -> None:
         """Collection in a second process from exactly where this trainer's collector is."""
-        self._actor = ActorProcess(
-            ActorStart(
-                config=self.config, streams=pickle.dumps((self.agent_stream, self.expert_stream)),
-                starts_rng=self.starts_rng.bit_generator.state, normalizer=self.normalizer.state_dict(),
-                generator=self.actor_generator.get_state(),
-            ),
-            self.agent.policy,
-        )  # fmt: skip
+        streams, starts_rng, actor_generator = self._collection_state()
+        start = ActorStart(config=self.config, streams=streams, starts_rng=starts_rng,
+                           normalizer=self.normalizer.state_dict(), generator=actor_generator)  # fmt: skip
+        self._actor = ActorProcess(start, self.agent.policy)
 
     def _stop_actor(self, adopt: bool) -> None:
         """Stop the second process; with `adopt`, first take its streams and generators back into this one."""
