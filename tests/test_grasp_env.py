@@ -13,7 +13,7 @@ from conftest import rollout
 
 import prosthetic_grasp  # noqa: F401  (registers the environment)
 from prosthetic_grasp.env import scene_constants as sc
-from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+from prosthetic_grasp.env.grasp_env import DATA_VIEWS, ProstheticGraspEnv
 from prosthetic_grasp.env.hands import load_hand
 from prosthetic_grasp.env.observations import OBS_SETS, obs_set_size
 from prosthetic_grasp.expert import ScriptedExpert
@@ -291,7 +291,7 @@ def test_a_pickle_of_0_3_holding_its_model_and_data_continues_and_resets():
     families added (checked against a real 0.3 pickle: these eight attributes are all it lacks)."""
     env = ProstheticGraspEnv()
     obs, info = env.reset(seed=5)
-    state = {k: v for k, v in env.__dict__.items() if k not in ("_renderer", "_divergence_stats")}
+    state = {k: v for k, v in env.__dict__.items() if k not in ("_renderer", *DATA_VIEWS)}
     state = pickle.loads(pickle.dumps(state))  # a copy: nothing shared with env
     for name in ("_appearance", "_appearance_changed", "_couplings", "_held", "_materials", "_palm_camera_id",
                  "_sizes", "hand"):  # fmt: skip

@@ -55,6 +55,9 @@ RENDER_MODES: tuple[str, ...] = ("rgb_array",)
 PHYSICS_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 """MuJoCo's state that continues a simulation exactly (time, qpos, qvel, act, warm start, controls, mocap)."""
 
+DATA_VIEWS: tuple[str, ...] = ("_divergence_stats", "_qpos", "_qvel", "_ctrl", "_mocap_pos", "_site_xpos")
+"""The environment's attributes that are views into its MjData (`_bind_data`): never pickled, re-made."""
+
 
 Observation = np.ndarray | dict[str, np.ndarray]
 """A state set's vector, or O6's {"image": ..., "sensed": ...}."""
@@ -270,7 +273,7 @@ class ProstheticGraspEnv(gym.Env):
         self._n_substeps = sc.N_SUBSTEPS
         impedance = self.options.arm_impedance()
         self._carry = None if impedance is None else CompliantCarry(m, root, m.equality(CARRY_WELD).id, impedance)
-        self._watch_divergence()
+        self._bind_data()
         if not math.isclose(m.opt.timestep, sc.PHYSICS_TIMESTEP):
             raise RuntimeError(f"scene timestep {m.opt.timestep} differs from {sc.PHYSICS_TIMESTEP}")
 
@@ -293,7 +296,7 @@ class ProstheticGraspEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         command = self._validate_action(action)
         d = self.data
-        d.ctrl[self._act_slice] = command * self._closing_speed
+        self._ctrl[self._act_slice] = command * self._closing_speed
         warnings_before = self._divergence_warnings()
         carry = self._carry
         if carry is None:
@@ -313,7 +316,7 @@ class ProstheticGraspEnv(gym.Env):
             )
         self._steps += 1
 
-        lift = d.qpos[self._obj_qadr + 2] - self._rest_height
+        lift = self._qpos.item(self._obj_qadr + 2) - self._rest_height  # (a Python float: cheaper to compare)
         if not math.isfinite(lift):
             raise PhysicsDivergenceError(f"non-finite object state at t={d.time:.3f} s")
         reward = self._reward(lift)
@@ -326,10 +329,9 @@ class ProstheticGraspEnv(gym.Env):
     def _move_wrist(self) -> None:
         """The human's wrist (the mocap body) to the transport's next pose."""
         assert self.transport is not None
-        d = self.data
-        d.mocap_pos[self._mocap_id] = self.transport.step()
-        if isinstance(self.transport, PathTransport) and self.reaches:  # a recorded reach turns the hand
-            d.mocap_quat[self._mocap_id] = self.transport.quat
+        self._mocap_pos[self._mocap_id] = self.transport.step()
+        if self.reaches and isinstance(self.transport, PathTransport):  # a recorded reach turns the hand
+            self.data.mocap_quat[self._mocap_id] = self.transport.quat
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Sample a new reach and put the hand, half closed, at its start."""
@@ -480,19 +482,22 @@ class ProstheticGraspEnv(gym.Env):
             else:
                 mode = self.options.action_mode
                 raise ValueError(f"action must have shape ({n},) for action_mode={mode!r}, got {a.shape}")
-        if not math.isfinite(a.sum()):  # NaN or inf anywhere makes the sum non-finite
-            raise ValueError(f"action must be finite, got {a.tolist()}")
+        values = a.tolist()  # (a few Python floats are quicker to check than a small array)
+        if not math.isfinite(sum(values)):  # NaN or inf anywhere makes the sum non-finite
+            raise ValueError(f"action must be finite, got {values}")
+        if min(values) >= -1.0 and max(values) <= 1.0:
+            return a
         return np.minimum(np.maximum(a, -1.0), 1.0)
 
     # ----------------------------------------------------------------------------------------------
     # Physics reads.
     def _r_rel(self) -> np.ndarray:
         """Object position minus palm centre (m)."""
-        return self.data.qpos[self._obj_qadr : self._obj_qadr + 3] - self.data.site_xpos[self._palm_site]
+        return self._qpos[self._obj_qadr : self._obj_qadr + 3] - self._site_xpos[self._palm_site]
 
     def closure(self) -> float:
         """Hand closure h: the largest normalized flexion of the five proximal joints (0 open, 1 closed)."""
-        flex = (self.data.qpos[self._proximal_qadr] - self._proximal_open) * self._inv_proximal_span
+        flex = (self._qpos[self._proximal_qadr] - self._proximal_open) * self._inv_proximal_span
         return max(flex.tolist())  # Python's max beats ndarray.max on five values
 
     def table_force(self) -> float:
@@ -567,13 +572,12 @@ class ProstheticGraspEnv(gym.Env):
 
     def _state_vector(self, layout: list[tuple[str, int, int]], r_rel: np.ndarray, distance: float, closure: float
                       ) -> np.ndarray:  # fmt: skip
-        d = self.data
         obs = np.empty(layout[-1][2])
         for element, start, stop in layout:
             if element == "position":
-                obs[start:stop] = d.qpos[self._pos_idx]
+                obs[start:stop] = self._qpos[self._pos_idx]
             elif element == "velocity":
-                obs[start:stop] = d.qvel[self._vel_idx]
+                obs[start:stop] = self._qvel[self._vel_idx]
             elif element == "r_rel":
                 obs[start:stop] = r_rel
             elif element == "abs_r_rel":
@@ -635,7 +639,8 @@ class ProstheticGraspEnv(gym.Env):
         history and the episode's draws; not the compiled model and its data, which are rebuilt."""
         state = self.__dict__.copy()
         state["_renderer"] = None  # an OpenGL context cannot be pickled; a copy makes its own.
-        del state["_divergence_stats"]  # views into self.data, re-made after unpickling
+        for views in DATA_VIEWS:  # views into self.data, re-made after unpickling
+            del state[views]
         state["reaches"] = ()  # the recordings are re-read (a cached load), not copied into every checkpoint
         del state["model"], state["data"]
         physics = np.empty(mujoco.mj_stateSize(self.model, PHYSICS_STATE))
@@ -667,12 +672,16 @@ class ProstheticGraspEnv(gym.Env):
                 self._carry.velocity, self._carry.angular_velocity = carry.velocity, carry.angular_velocity
             mujoco.mj_setState(self.model, self.data, physics, PHYSICS_STATE)
             mujoco.mj_forward(self.model, self.data)
-        self._watch_divergence()
+        self._bind_data()
 
-    def _watch_divergence(self) -> None:
-        w = mujoco.mjtWarning
-        self._divergence_stats = [self.data.warning[k] for k in (w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_BADQACC)]
+    def _bind_data(self) -> None:
+        """Views into self.data that each step reads (DATA_VIEWS): an MjData attribute costs a new view per read."""
+        d, w = self.data, mujoco.mjtWarning
+        self._divergence_stats = [d.warning[k] for k in (w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_BADQACC)]
+        self._qpos, self._qvel, self._ctrl = d.qpos, d.qvel, d.ctrl
+        self._mocap_pos, self._site_xpos = d.mocap_pos, d.site_xpos
 
     def _divergence_warnings(self) -> int:
-        return sum(stat.number for stat in self._divergence_stats)
+        bad_qpos, bad_qvel, bad_qacc = self._divergence_stats
+        return bad_qpos.number + bad_qvel.number + bad_qacc.number
 
