@@ -40,6 +40,10 @@ SETTINGS = {
     "fast-bf16": ["--preset", "fast", "--bf16"],
     "fast-process": ["--preset", "fast", "--collector", "process"],  # collection in a second process
     "fast-h128": ["--preset", "fast", "--hidden", "128"],  # smaller networks: cheaper updates
+    "fast-h64": ["--preset", "fast", "--hidden", "64"],
+    "fast-beta0.1": ["--preset", "fast", "--beta", "0.1"],  # less of each batch from the expert buffer
+    "fast-beta0.5": ["--preset", "fast", "--beta", "0.5"],
+    "fast-h64-process": ["--preset", "fast", "--hidden", "64", "--collector", "process"],
     "paper-tested-often": ["--preset", "paper", "--episodes", "200", "--test-every-epochs", "2"],
 }
 
