@@ -7,11 +7,18 @@ users do, the expert's transitions go into its replay buffer: one expert step pe
 
     python benchmarks/train_vs_sb3.py [--frames 4000] [--rounds 1]
     python benchmarks/train_vs_sb3.py --to-target 100000 --test-every 2000   # SB3's wall-clock to 95 % success
+    python benchmarks/train_vs_sb3.py --to-target 100000 --test-every 2000 --seeds 0 1 2 --preset fast
+
+With --seeds, each seed runs SB3 and `prosthetic-grasp train --preset PRESET` side by side (one per core), seed
+after seed, and prints both learners' frames and minutes to 95 % test success, the medians and their ratio.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import json
+import subprocess
 import sys
 import tempfile
 import time
@@ -38,7 +45,7 @@ def ours(frames: int) -> float:
         return frames / (time.perf_counter() - t0)
 
 
-def sb3(frames: int, test_every: int = 0, final_episodes: int = 0) -> float:
+def sb3(frames: int, test_every: int = 0, final_episodes: int = 0, seed: int = 0) -> float:
     """SB3's agent frames per second; with `test_every`, also tests like ours and stops at 95 % success."""
     from stable_baselines3 import SAC as SB3SAC
     from stable_baselines3.common.callbacks import BaseCallback
@@ -47,8 +54,8 @@ def sb3(frames: int, test_every: int = 0, final_episodes: int = 0) -> float:
     expert = ScriptedExpert()
     model = SB3SAC("MlpPolicy", env, learning_rate=3e-4, buffer_size=1_000_000, batch_size=128, tau=0.01,
                    gamma=0.99, train_freq=1, gradient_steps=1, learning_starts=1000,
-                   policy_kwargs={"net_arch": [256, 256]}, device="cpu", seed=0)  # fmt: skip
-    obs, info = expert_env.reset(seed=1)
+                   policy_kwargs={"net_arch": [256, 256]}, device="cpu", seed=seed)  # fmt: skip
+    obs, info = expert_env.reset(seed=seed + 1)
     state = {"obs": obs, "info": info}
 
     class ExpertSteps(BaseCallback):
@@ -68,17 +75,19 @@ def sb3(frames: int, test_every: int = 0, final_episodes: int = 0) -> float:
                 minutes = (time.perf_counter() - t0) / 60
                 print(f"SB3 at {self.num_timesteps} frames, {minutes:.1f} min: test success {success:.0%}", flush=True)
                 if success >= 0.95:
+                    reached.update(frames=self.num_timesteps, minutes=round(minutes, 2))
                     return False
             return True
 
     test_env = ProstheticGraspEnv()
     n_tests = [0]
+    reached: dict[str, float] = {}
 
     def test(act) -> float:
         """10 episodes with the mean action on fresh reaches, as our trainer tests."""
         wins = []
         for i in range(10):
-            o, _ = test_env.reset(seed=TEST_SEED_OFFSET + 1000 * n_tests[0] + i)
+            o, _ = test_env.reset(seed=seed + TEST_SEED_OFFSET + 1000 * n_tests[0] + i)
             done = False
             while not done:
                 o, _, term, trunc, info = test_env.step(act(o))
@@ -100,7 +109,66 @@ def sb3(frames: int, test_every: int = 0, final_episodes: int = 0) -> float:
                 done = term or trunc
             wins.append(info["is_success"])
         print(f"SB3's policy at that point on {final_episodes} fresh episodes: {np.mean(wins):.0%} success")
+        result = {"learner": "sb3", "seed": seed, "frames_to_target": reached.get("frames"),
+                  "minutes_to_target": reached.get("minutes"), "fresh_success": float(np.mean(wins))}  # fmt: skip
+        print("result: " + json.dumps(result), flush=True)
     return fps
+
+
+def ours_to_target(preset: str, seed: int, out: Path) -> dict:
+    """Our trainer's first test at >= 95 % success (its metrics.csv), then its best policy on 100 fresh episodes."""
+    run_dir = out / f"ours-{preset}-seed{seed}"
+    cli = [sys.executable, "-m", "prosthetic_grasp.cli"]
+    if not (run_dir / "policy.pt").exists():
+        args = ["--resume", str(run_dir)] if (run_dir / "config.json").exists() else [
+            "--preset", preset, "--seed", str(seed), "--out", str(run_dir)]  # fmt: skip
+        subprocess.run([*cli, "train", "--no-progress", *args], check=True)
+    rows = list(csv.DictReader((run_dir / "metrics.csv").open()))
+    hit = next((r for r in rows if float(r["test_success"]) >= 0.95), None)
+    fresh = subprocess.run([*cli, "evaluate", str(run_dir), "--checkpoint", "best", "--episodes", "100", "--json"],
+                           check=True, capture_output=True, text=True).stdout  # fmt: skip
+    return {"learner": f"ours ({preset})", "seed": seed, "frames_to_target": int(hit["frames"]) if hit else None,
+            "minutes_to_target": round(float(hit["wall_time_s"]) / 60, 2) if hit else None,
+            "fresh_success": json.loads(fresh.strip().splitlines()[-1])["success_rate"]}  # fmt: skip
+
+
+def sb3_to_target(frames: int, test_every: int, seed: int, out: Path) -> dict:
+    """SB3 to 95 % in a process of its own (its result line kept in out/sb3-seed{seed}.json: run again to reuse)."""
+    saved = out / f"sb3-seed{seed}.json"
+    if not saved.exists():
+        cmd = [sys.executable, __file__, "--to-target", str(frames), "--test-every", str(test_every),
+               "--seed", str(seed)]  # fmt: skip
+        lines = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout.splitlines()
+        saved.parent.mkdir(parents=True, exist_ok=True)
+        saved.write_text(next(line for line in lines if line.startswith("result: "))[len("result: "):])
+    return json.loads(saved.read_text())
+
+
+def compare_seeds(args: argparse.Namespace) -> None:
+    """Each seed: SB3 and our preset side by side, one per core; then the medians of both."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for seed in args.seeds:
+        with ThreadPoolExecutor(2) as pool:
+            theirs = pool.submit(sb3_to_target, args.to_target, args.test_every, seed, args.out)
+            mine = pool.submit(ours_to_target, args.preset, seed, args.out)
+            rows += [theirs.result(), mine.result()]
+        print(json.dumps(rows[-2]), json.dumps(rows[-1]), sep="\n", flush=True)
+    print(f"machine: {describe_machine()}, torch threads 1")
+    print("command: python benchmarks/train_vs_sb3.py " + " ".join(sys.argv[1:]))
+    medians = {}
+    for learner in dict.fromkeys(r["learner"] for r in rows):
+        mine_rows = [r for r in rows if r["learner"] == learner]
+        minutes = [r["minutes_to_target"] for r in mine_rows]
+        frames = [r["frames_to_target"] for r in mine_rows]
+        reached = [m for m in minutes if m is not None]
+        medians[learner] = float(np.median(reached)) if len(reached) == len(minutes) else float("nan")
+        print(f"{learner}: 95 % on {len(reached)}/{len(minutes)} seeds; frames {frames}; minutes {minutes} "
+              f"(median {medians[learner]:.2f}); fresh success {[r['fresh_success'] for r in mine_rows]}")  # fmt: skip
+    sb3_median, ours_median = medians["sb3"], medians[f"ours ({args.preset})"]
+    print(f"time to 95 %, median SB3 / median ours: {sb3_median / ours_median:.2f}x (target >= 4x)")
 
 
 def main() -> None:
@@ -110,12 +178,19 @@ def main() -> None:
     p.add_argument("--to-target", type=int, default=0, metavar="FRAMES",
                    help="instead: train SB3 up to FRAMES, testing as it goes, to 95 %% success")  # fmt: skip
     p.add_argument("--test-every", type=int, default=10_000, help="with --to-target: frames between tests")
+    p.add_argument("--seed", type=int, default=0, help="with --to-target: SB3's seed")
+    p.add_argument("--seeds", type=int, nargs="+", help="with --to-target: SB3 and ours on each seed, side by side")
+    p.add_argument("--preset", default="fast", help="with --seeds: our preset")
+    p.add_argument("--out", type=Path, default=Path("runs/benchmark-vs-sb3"), help="with --seeds: where runs go")
     args = p.parse_args()
     torch.set_num_threads(1)
+    if args.to_target and args.seeds:
+        compare_seeds(args)
+        return
     if args.to_target:
         print(f"machine: {describe_machine()}, torch threads 1")
         print("command: python benchmarks/train_vs_sb3.py " + " ".join(sys.argv[1:]))
-        fps = sb3(args.to_target, test_every=args.test_every, final_episodes=100)
+        fps = sb3(args.to_target, test_every=args.test_every, final_episodes=100, seed=args.seed)
         print(f"SB3 stopped; {fps:.1f} agent frames/s")
         return
     fps_sb3 = fps_ours = 0.0
