@@ -4,8 +4,10 @@ Each (setting, seed) is one `prosthetic-grasp train` run directory under --out; 
 resumed, a finished one is only read, so the benchmark can be stopped and started again. Settings:
   paper       the paper preset (Table II, beta 0.3)
   rl-only     the same with beta 0 (no expert buffer)
-  fast        the fast preset; fast-no-* and fast-utd2 / fast-bf16 are its ablations, fast-process the same
-              with collection in a second process (run it with --workers 1: it takes both cores)
+  fast        the fast preset (2 x 128 units since 2026-12-17; fast-h256 is the preset before); fast-no-*,
+              fast-utd2, fast-bf16, fast-beta*, fast-h* are its ablations (each on the preset of its day: the
+              rows of docs/benchmarks.md measured before 2026-12-17 ran at 2 x 256), *-process the same
+              with collection in a second process (run those with --workers 1: each takes both cores)
 
     python benchmarks/learning.py --settings paper rl-only --seeds 0 1 2 --episodes 500 --workers 2
     python benchmarks/learning.py --settings fast --seeds 0 1 2 3 4 --workers 2
@@ -31,6 +33,7 @@ SETTINGS = {
     "rl-only": ["--preset", "paper", "--beta", "0"],
     "twin-alpha": ["--preset", "paper", "--twin-q", "--learn-alpha", "--reward-scale", "1"],
     "fast": ["--preset", "fast"],
+    "fast-h256": ["--preset", "fast", "--hidden", "256"],  # the fast preset until 2026-12-17
     # Ablations of the fast preset: one part removed, or one added.
     "fast-no-bc": ["--preset", "fast", "--bc-weight", "0"],
     "fast-no-starts": ["--preset", "fast", "--expert-starts", "0"],
@@ -44,6 +47,12 @@ SETTINGS = {
     "fast-beta0.1": ["--preset", "fast", "--beta", "0.1"],  # less of each batch from the expert buffer
     "fast-beta0.5": ["--preset", "fast", "--beta", "0.5"],
     "fast-h64-process": ["--preset", "fast", "--hidden", "64", "--collector", "process"],
+    # The same ablations around 2 x 128 units (the fast preset since 2026-12-17).
+    "fast-h128-beta0.1": ["--preset", "fast", "--hidden", "128", "--beta", "0.1"],
+    "fast-h128-utd2": ["--preset", "fast", "--hidden", "128", "--gradient-steps", "2"],
+    "fast-h128-no-starts": ["--preset", "fast", "--hidden", "128", "--expert-starts", "0"],
+    "fast-h128-process": ["--preset", "fast", "--hidden", "128", "--collector", "process"],
+    "paper-process": ["--preset", "paper", "--collector", "process"],  # the paper's learner, acting one update behind
     "paper-tested-often": ["--preset", "paper", "--episodes", "200", "--test-every-epochs", "2"],
 }
 

@@ -121,19 +121,22 @@ FAST: dict[str, Any] = dict(
     critic_layer_norm=True,
     bc_weight=1.0,
     expert_starts=0.5,
+    hidden=128,
     episodes=100,
     test_every_epochs=2,
     checkpoint_every_epochs=2,
 )
 """The fast preset's learner: twin critics with LayerNorm, a learned temperature, behaviour cloning with a
-Q-filter, half the episodes started from expert states, tests every 2 epochs (ablations in docs/benchmarks.md)."""
+Q-filter, half the episodes started from expert states, 2 x 128 units, tests every 2 epochs (ablations in
+docs/benchmarks.md; until 2026-12-17 it had 2 x 256 units, which `--hidden 256` restores)."""
 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
     "fast": FAST,  # beyond the paper
     # Objects of daily life (docs/results.md, "A generalist"): the fast learner on every YCB item, each reset
     # drawing one, demonstrated by the family member best on the item drawn.
-    "daily": {**FAST, "objects": "ycb", "expert": "object", "episodes": 600},
+    # (Trained and measured with 2 x 256 units, the fast preset's size until 2026-12-17.)
+    "daily": {**FAST, "hidden": 256, "objects": "ycb", "expert": "object", "episodes": 600},
     # Real reaches (docs/differences.md, "The `human` preset"): the recorded reaches of all shipped
     # subjects (narrow them with subjects=...), the expert chosen on recorded reaches, 600 agent episodes.
     "human": dict(transport="human", expert="reach", episodes=600),
