@@ -9,14 +9,14 @@ users do, the expert's transitions go into its replay buffer: one expert step pe
     python benchmarks/train_vs_sb3.py --to-target 100000 --test-every 2000   # SB3's wall-clock to 95 % success
     python benchmarks/train_vs_sb3.py --to-target 100000 --test-every 2000 --seeds 0 1 2 --preset fast
 
-With --seeds, each seed runs SB3 and `prosthetic-grasp train --preset PRESET` side by side (one per core), seed
-after seed, and prints both learners' frames and minutes to 95 % test success, the medians and their ratio.
+With --seeds, each seed runs SB3 and our run of --preset (a setting of benchmarks/learning.py: a preset, or one
+of its ablations) side by side, one per core, seed after seed, and prints both learners' frames and minutes to
+95 % test success, the medians and their ratio.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import subprocess
 import sys
@@ -28,11 +28,13 @@ import numpy as np
 import torch
 
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+from prosthetic_grasp.experiments.atomic_files import atomic_write_text
 from prosthetic_grasp.experiments.training.config import make_config
 from prosthetic_grasp.experiments.training.trainer import TEST_SEED_OFFSET, Trainer
 from prosthetic_grasp.expert import ScriptedExpert
 
 sys.path.insert(0, str(Path(__file__).parent))
+import learning  # noqa: E402
 from machine import describe_machine  # noqa: E402
 
 
@@ -115,21 +117,14 @@ def sb3(frames: int, test_every: int = 0, final_episodes: int = 0, seed: int = 0
     return fps
 
 
-def ours_to_target(preset: str, seed: int, out: Path) -> dict:
-    """Our trainer's first test at >= 95 % success (its metrics.csv), then its best policy on 100 fresh episodes."""
-    run_dir = out / f"ours-{preset}-seed{seed}"
-    cli = [sys.executable, "-m", "prosthetic_grasp.cli"]
-    if not (run_dir / "policy.pt").exists():
-        args = ["--resume", str(run_dir)] if (run_dir / "config.json").exists() else [
-            "--preset", preset, "--seed", str(seed), "--out", str(run_dir)]  # fmt: skip
-        subprocess.run([*cli, "train", "--no-progress", *args], check=True)
-    rows = list(csv.DictReader((run_dir / "metrics.csv").open()))
-    hit = next((r for r in rows if float(r["test_success"]) >= 0.95), None)
-    fresh = subprocess.run([*cli, "evaluate", str(run_dir), "--checkpoint", "best", "--episodes", "100", "--json"],
-                           check=True, capture_output=True, text=True).stdout  # fmt: skip
-    return {"learner": f"ours ({preset})", "seed": seed, "frames_to_target": int(hit["frames"]) if hit else None,
-            "minutes_to_target": round(float(hit["wall_time_s"]) / 60, 2) if hit else None,
-            "fresh_success": json.loads(fresh.strip().splitlines()[-1])["success_rate"]}  # fmt: skip
+def ours_to_target(setting: str, seed: int, out: Path) -> dict:
+    """Our run of a learning.py setting (run or resumed there): its first test at >= 95 % success, then its best
+    policy on 100 fresh episodes."""
+    run_dir = learning.run_one(setting, seed, None, out)
+    reached = learning.summarize(run_dir)
+    return {"learner": f"ours ({setting})", "seed": seed, "frames_to_target": reached["frames_to_target"],
+            "minutes_to_target": reached["minutes_to_target"],
+            "fresh_success": learning.evaluate(run_dir, 100)["success_rate"]}  # fmt: skip
 
 
 def sb3_to_target(frames: int, test_every: int, seed: int, out: Path) -> dict:
@@ -140,7 +135,7 @@ def sb3_to_target(frames: int, test_every: int, seed: int, out: Path) -> dict:
                "--seed", str(seed)]  # fmt: skip
         lines = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout.splitlines()
         saved.parent.mkdir(parents=True, exist_ok=True)
-        saved.write_text(next(line for line in lines if line.startswith("result: "))[len("result: "):])
+        atomic_write_text(saved, next(line for line in lines if line.startswith("result: "))[len("result: "):])
     return json.loads(saved.read_text())
 
 
@@ -180,7 +175,8 @@ def main() -> None:
     p.add_argument("--test-every", type=int, default=10_000, help="with --to-target: frames between tests")
     p.add_argument("--seed", type=int, default=0, help="with --to-target: SB3's seed")
     p.add_argument("--seeds", type=int, nargs="+", help="with --to-target: SB3 and ours on each seed, side by side")
-    p.add_argument("--preset", default="fast", help="with --seeds: our preset")
+    p.add_argument("--preset", default="fast", choices=list(learning.SETTINGS),
+                   help="with --seeds: our run, a setting of benchmarks/learning.py (a preset or an ablation)")
     p.add_argument("--out", type=Path, default=Path("runs/benchmark-vs-sb3"), help="with --seeds: where runs go")
     args = p.parse_args()
     torch.set_num_threads(1)
