@@ -142,3 +142,10 @@ def make_expert(name: str, n_actions: int = 1) -> ScriptedExpert | ObjectExpert:
     if name not in EXPERT_PRESETS:
         raise ValueError(f"unknown expert {name!r}; choose one of {', '.join(EXPERTS)}")
     return ScriptedExpert.preset(name, n_actions=n_actions)
+
+
+
+def with_correction(command: np.ndarray, correction: np.ndarray) -> np.ndarray:
+    """An expert's `command` plus a learned `correction`, clipped to [-1, 1] (residual learning on the expert,
+    the training option `residual`): a correction of zero leaves the expert's command."""
+    return np.clip(command + correction, -1.0, 1.0).astype(np.float32)

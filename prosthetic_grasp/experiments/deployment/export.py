@@ -64,6 +64,9 @@ def export_policy(policy: RunPolicy, fmt: str, out: str | Path, source: str = ""
         raise ValueError(problem)
     if not str(out).endswith(FORMATS[fmt]):
         raise ValueError(f"--out {str(out)!r} must end in {FORMATS[fmt]} for --format {fmt}")
+    if isinstance(policy, TrainedPolicy) and policy.residual:
+        raise ValueError("this policy was trained with residual (a correction to its scripted expert, which reads "
+                         "the simulator's info); export supports policies of observations alone: train without it")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     if isinstance(policy, DistilledPolicy):

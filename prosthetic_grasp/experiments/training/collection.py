@@ -27,7 +27,7 @@ from prosthetic_grasp.agent.normalization import ObservationNormalizer
 from prosthetic_grasp.agent.sac import policy_action
 from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
 from prosthetic_grasp.experiments.training.config import TrainConfig
-from prosthetic_grasp.expert.scripted_expert import make_expert
+from prosthetic_grasp.expert.scripted_expert import make_expert, with_correction
 
 ACTOR_SEED_OFFSET = 4_000_037  # the action noise of a second-process collector
 
@@ -72,35 +72,50 @@ class Sink(Protocol):
 
 
 class Collector:
-    """The agent's stream (led by the expert for an expert-state start) and the expert's stream."""
+    """The agent's stream (led by the expert for an expert-state start) and the expert's stream.
+
+    With `residual`, the agent's action is a correction added to the expert's command (what the environment
+    executes), and the expert's own steps go into D' as corrections of zero.
+    """
 
     def __init__(
         self, agent_stream: Stream, expert_stream: Stream, expert: Callable[..., np.ndarray],
         act: Callable[[np.ndarray], np.ndarray], draw_expert_lead: Callable[[], float], sink: Sink,
+        residual: bool = False,
     ) -> None:  # fmt: skip
         self.agent_stream, self.expert_stream = agent_stream, expert_stream
         self.expert, self.act, self.draw_expert_lead, self.sink = expert, act, draw_expert_lead, sink
+        self.residual = residual
 
     def collect(self, agent: bool) -> None:
         """One step of the agent's stream (after the expert's lead of an expert-state start) or the expert's."""
         stream = self.agent_stream if agent else self.expert_stream
         if agent:
             while stream.info["normalized_distance"] > stream.expert_lead > 0:
-                self._step(stream, True, self.expert(stream.obs, stream.info))
+                self._expert_step(stream)
             stream.expert_lead = 0.0
-        action = self.act(stream.obs) if agent else self.expert(stream.obs, stream.info)
-        self._step(stream, not agent, action)
+            action = self.act(stream.obs)
+            command = with_correction(self.expert(stream.obs, stream.info), action) if self.residual else action
+            self._step(stream, False, command, action)
+        else:
+            self._expert_step(stream)
 
-    def _step(self, stream: Stream, into_expert: bool, action: np.ndarray) -> None:
+    def _expert_step(self, stream: Stream) -> None:
+        """A step of the expert into D' (its command, or a correction of zero when the agent is residual)."""
+        command = self.expert(stream.obs, stream.info)
+        self._step(stream, True, command, np.zeros_like(command) if self.residual else command)
+
+    def _step(self, stream: Stream, into_expert: bool, command: np.ndarray, action: np.ndarray) -> None:
+        """Execute `command`; the transition stored holds `action` (the learner's action space)."""
         sink = self.sink
         try:
-            observed, reward, terminated, truncated, info = stream.env.step(action)
+            observed, reward, terminated, truncated, info = stream.env.step(command)
             next_obs = cast(np.ndarray, observed)  # a state set (validate() refuses O6)
         except PhysicsDivergenceError as exc:  # the episode ends here, a failure; its transitions so far are kept
             sink.diverged(str(exc))
             next_obs, reward, terminated, truncated, info = stream.obs, 0.0, True, False, {"is_success": False}
         else:
-            sink.store(into_expert, stream.obs, action, float(reward), next_obs, terminated)  # D' gets the expert's
+            sink.store(into_expert, stream.obs, action, float(reward), next_obs, terminated)
             sink.observe(next_obs)
         stream.episode_return += reward
         if terminated or truncated:
@@ -172,7 +187,7 @@ def _actor_main(conn: Any, start: ActorStart, weights: torch.Tensor) -> None:
         recorder = _Recorder(normalizer)
         collector = Collector(
             agent_stream, expert_stream, expert, lambda obs: policy_action(policy, normalizer(obs), generator),
-            lambda: draw_expert_lead(c.expert_starts, expert.critical_distance, starts_rng), recorder,
+            lambda: draw_expert_lead(c.expert_starts, expert.critical_distance, starts_rng), recorder, c.residual,
         )  # fmt: skip
         while True:
             try:

@@ -61,6 +61,10 @@ class TrainConfig:
     expert_starts: float = option(
         0.0, "probability that the expert leads an agent episode's approach (into D') before the agent takes over"
     )
+    residual: bool = option(
+        False, "the policy learns a correction added to the expert's command (residual learning on the scripted "
+        "expert, clipped to [-1, 1]); D' holds corrections of zero; a zero policy is the expert itself",
+    )
     bf16: bool = option(False, "bfloat16 matrix products in the hidden layers (needs a CPU with AVX512-BF16 or AMX)")
     hidden: int = option(256, "units per hidden layer")
     layers: int = option(2, "hidden layers per network")
@@ -265,6 +269,8 @@ def validate(c: TrainConfig) -> None:
     if c.bf16 and not bf16_supported():
         raise ConfigError("bf16 needs a CPU with AVX512-BF16 or AMX; this one has neither: drop --bf16")
     if c.expert_dataset:
+        if c.residual:
+            raise ConfigError("residual learns a correction to the live expert; it cannot be used with expert_dataset")
         if c.expert_starts > 0:
             raise ConfigError("expert_starts runs the expert live; it cannot be used with expert_dataset")
         _check_dataset(c)

@@ -130,25 +130,25 @@ class Distiller:
         """The student's command for one O6 observation."""
         return self.student.act(obs)
 
-    def label(self) -> np.ndarray:
-        """The teacher's command for the environment's state now."""
-        return self.teacher(self.env.state_observation(self.teacher.env_options.obs_set))
+    def label(self, info: Mapping[str, Any]) -> np.ndarray:
+        """The teacher's command for the environment's state now (`info`: the step's, for a residual teacher)."""
+        return self.teacher(self.env.state_observation(self.teacher.env_options.obs_set), info)
 
     def gather(self, iteration: int) -> dict[str, np.ndarray]:
         """One iteration's episodes: the teacher acts in iteration 0, the student after; the teacher labels all."""
         torch.set_num_threads(1)  # one observation at a time: a second thread only waits
         images, sensed, actions = [], [], []
         for j in range(self.config.episodes):
-            obs, _ = self.env.reset(seed=self.config.seed + COLLECT_SEED_OFFSET + 1000 * iteration + j)
+            obs, info = self.env.reset(seed=self.config.seed + COLLECT_SEED_OFFSET + 1000 * iteration + j)
             done = False
             while not done:
-                target = self.label()
+                target = self.label(info)
                 images.append(obs["image"])
                 sensed.append(obs["sensed"])
                 actions.append(target)
                 action = target if iteration == 0 else self.act(obs)
                 try:
-                    obs, _, terminated, truncated, _ = self.env.step(action)
+                    obs, _, terminated, truncated, info = self.env.step(action)
                 except PhysicsDivergenceError:  # the states before it are sound; the episode cannot go on
                     break
                 done = terminated or truncated
@@ -196,7 +196,7 @@ class Distiller:
         return float(np.mean([s for s, _ in results])), float(np.mean([r for _, r in results]))
 
     def teacher_on_state(self, obs: Any, info: Mapping[str, Any]) -> np.ndarray:
-        return self.label()
+        return self.label(info)
 
     # ------------------------------------------------------------------------------------------
     def run(self, progress: bool = True) -> dict[str, Any]:

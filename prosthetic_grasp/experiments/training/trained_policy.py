@@ -13,6 +13,7 @@ from prosthetic_grasp.agent.networks import TanhGaussianPolicy
 from prosthetic_grasp.agent.normalization import ObservationNormalizer, normalize
 from prosthetic_grasp.experiments.training.checkpoint import CorruptCheckpointError, load_checkpoint
 from prosthetic_grasp.experiments.training.config import env_of
+from prosthetic_grasp.expert.scripted_expert import make_expert, with_correction
 
 
 def policy_payload(policy_state: dict, normalizer: ObservationNormalizer, config: dict, **extra: Any) -> dict:
@@ -29,7 +30,8 @@ def policy_payload(policy_state: dict, normalizer: ObservationNormalizer, config
 
 
 class TrainedPolicy:
-    """Normalizes the observation, then takes the tanh of the Gaussian's mean (the test-time action)."""
+    """Normalizes the observation, then takes the tanh of the Gaussian's mean (the test-time action); a policy
+    trained with `residual` adds it to its scripted expert's command, which reads the step's `info`."""
 
     def __init__(self, payload: dict[str, Any]) -> None:
         cfg = payload["config"]
@@ -45,6 +47,8 @@ class TrainedPolicy:
         self.obs_inv_std = np.asarray(payload["obs_inv_std"], dtype=np.float32)
         self.obs_clip = float(payload["obs_clip"])
         self.n_obs, self.n_act = n_obs, n_act
+        self.residual = bool(cfg.get("residual", False))
+        self.expert = make_expert(cfg.get("expert", "paper"), n_actions=n_act) if self.residual else None
 
     @classmethod
     def from_file(cls, path: str | Path) -> TrainedPolicy:
@@ -63,7 +67,12 @@ class TrainedPolicy:
     def __call__(self, obs: np.ndarray, info: Mapping[str, Any] | None = None) -> np.ndarray:
         with torch.no_grad():
             x = torch.as_tensor(self.normalize(np.asarray(obs))).unsqueeze(0)
-            return self.policy.mean_action(x).squeeze(0).numpy()
+            action = self.policy.mean_action(x).squeeze(0).numpy()
+        if self.expert is None:
+            return action
+        if info is None:
+            raise ValueError("a residual policy corrects its expert, which needs the step's info (closure, distances)")
+        return with_correction(self.expert.act(info), action)
 
 
 def _read_payload(path: Path) -> dict[str, Any]:

@@ -52,7 +52,7 @@ from prosthetic_grasp.experiments.training.collection import (
 )
 from prosthetic_grasp.experiments.training.config import ConfigError, TrainConfig
 from prosthetic_grasp.experiments.training.trained_policy import policy_payload
-from prosthetic_grasp.expert.scripted_expert import make_expert
+from prosthetic_grasp.expert.scripted_expert import make_expert, with_correction
 
 BUFFERS: tuple[str, ...] = ("rollout_buffer", "expert_buffer")
 """The trainer's replay buffers, D and D' (checkpointed as segments under these names)."""
@@ -138,7 +138,8 @@ class Trainer:
         obs, info = expert_env.reset(seed=c.seed + EXPERT_SEED_OFFSET)
         expert_stream = Stream(expert_env, obs, info)
         self.collector = Collector(
-            agent_stream, expert_stream, self.expert, self._policy_action, self._draw_expert_lead, sink=self
+            agent_stream, expert_stream, self.expert, self._policy_action, self._draw_expert_lead, sink=self,
+            residual=c.residual,
         )
         self.normalizer.update(agent_stream.obs)
         self.normalizer.update(expert_stream.obs)
@@ -323,7 +324,8 @@ class Trainer:
         c = self.config
 
         def mean_action(obs: np.ndarray, info: Mapping[str, Any]) -> np.ndarray:
-            return self.agent.act(self.normalizer(obs), deterministic=True)
+            action = self.agent.act(self.normalizer(obs), deterministic=True)
+            return with_correction(self.expert.act(info), action) if c.residual else action
 
         seed = c.seed + TEST_SEED_OFFSET + 1000 * self.tests
         returns, successes = [], []

@@ -1,0 +1,96 @@
+"""Residual learning on the scripted expert (the training option `residual`): the agent's action is a correction
+added to the expert's command, D' holds corrections of zero, and a policy of zero corrections is the expert."""
+
+import numpy as np
+import pytest
+import torch
+
+from prosthetic_grasp.agent.networks import TanhGaussianPolicy
+from prosthetic_grasp.agent.normalization import ObservationNormalizer
+from prosthetic_grasp.cli import main
+from prosthetic_grasp.experiments.deployment.export import export_policy
+from prosthetic_grasp.experiments.rollout import run_episode
+from prosthetic_grasp.experiments.training.config import ConfigError, make_config
+from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy, policy_payload
+from prosthetic_grasp.experiments.training.trainer import Trainer, make_env
+from prosthetic_grasp.expert.scripted_expert import make_expert, with_correction
+
+SMALL = dict(
+    frames=300, learning_starts=100, epoch_frames=100, test_every_epochs=2, test_episodes=1,
+    checkpoint_every_epochs=2, buffer_size=5000, hidden=32, batch_size=32,
+)  # fmt: skip
+
+
+def test_correction_is_added_to_the_command_and_clipped():
+    command = np.array([0.5, -0.9], dtype=np.float32)
+    np.testing.assert_allclose(with_correction(command, np.array([0.2, -0.3])), [0.7, -1.0], atol=1e-6)
+    np.testing.assert_array_equal(with_correction(command, np.zeros(2)), command)
+
+
+def test_residual_collection_stores_corrections_and_executes_the_expert_plus_them(tmp_path):
+    t = Trainer(make_config(seed=3, **SMALL, residual=True, expert="reach", expert_starts=1.0), tmp_path / "run")
+    executed, seen = [], []
+    for stream in (t.agent_stream, t.expert_stream):
+        step = stream.env.step
+
+        def spy(action, step=step):
+            executed.append(np.array(action))
+            return step(action)
+
+        stream.env.step = spy
+
+    def act(obs):
+        seen.append(dict(t.agent_stream.info))
+        return np.array([0.3], dtype=np.float32)
+
+    t.collector.act = act
+    t._collect(agent=True)
+    led = t.expert_buffer.size  # the expert's lead of an expert-state start: corrections of zero in D'
+    assert led >= 1 and not t.expert_buffer.action[:led].any()
+    assert executed[led - 1].any()  # while leading, the expert executed its own command
+    # The agent's step executed the expert's command at that state plus the correction; D holds the correction.
+    assert t.rollout_buffer.size == 1 and t.rollout_buffer.action[0] == pytest.approx(0.3)
+    np.testing.assert_allclose(executed[led], with_correction(make_expert("reach").act(seen[0]), np.array([0.3])),
+                               atol=1e-6)  # fmt: skip
+    before = t.expert_buffer.size
+    t._collect(agent=False)
+    assert t.expert_buffer.size == before + 1 and not t.expert_buffer.action[before].any()
+
+
+def test_a_residual_policy_of_zero_corrections_is_its_expert():
+    config = make_config(residual=True, expert="reach")
+    env = make_env(config)
+    policy = TanhGaussianPolicy(env.observation_space.shape[0], 1, hidden=32)
+    for p in policy.parameters():
+        p.data.zero_()  # mean 0: tanh(0) = 0, no correction
+    payload = policy_payload(policy.state_dict(), ObservationNormalizer(env.observation_space.shape[0]),
+                             {**config.as_dict(), "hidden": 32})  # fmt: skip
+    residual = TrainedPolicy(payload)
+    expert = make_expert("reach")
+    for seed in range(3):
+        a = run_episode(make_env(config), residual, seed, record=True)
+        b = run_episode(make_env(config), lambda obs, info: expert.act(info), seed, record=True)
+        assert a.success == b.success and a.episode_return == b.episode_return
+        np.testing.assert_array_equal(np.array(a.actions), np.array(b.actions))
+    with pytest.raises(ValueError, match="needs the step's info"):
+        residual(np.zeros(env.observation_space.shape[0]))
+    with pytest.raises(ValueError, match="trained with residual"):
+        export_policy(residual, "torchscript", "/nonexistent/controller.pt")
+    plain = TrainedPolicy({**payload, "config": {**payload["config"], "residual": False}})
+    assert not plain(np.zeros(env.observation_space.shape[0])).any()  # a plain policy is its own action
+
+
+def test_residual_run_trains_and_its_policy_file_acts(tmp_path):
+    run = tmp_path / "run"
+    assert main(["train", "--no-progress", "--out", str(run), "--residual", "--expert", "reach",
+                 *[f"--{k.replace('_', '-')}={v}" for k, v in SMALL.items()]]) == 0  # fmt: skip
+    policy = TrainedPolicy.from_file(run / "policy.pt")
+    assert policy.residual and policy.expert is not None
+    torch.manual_seed(0)
+    episode = run_episode(make_env(make_config(residual=True)), policy, 5)
+    assert episode.length > 0
+
+
+def test_residual_with_a_recorded_dataset_is_refused():
+    with pytest.raises(ConfigError, match="residual learns a correction to the live expert"):
+        make_config(residual=True, expert_dataset="demos.h5")
