@@ -109,3 +109,13 @@ def test_loso_runs_its_folds_on_ray_too(lab, tmp_path):
     assert main(argv) == 0
     assert sorted(p.parent.name for p in out.rglob("held_out.csv")) == ["holdout-01-seed0", "holdout-02-seed0"]
     assert json.loads((out / "loso.json").read_text())["complete"]
+
+
+def test_figure_draws_rates_whose_wilson_bound_rounds_below_them(tmp_path):
+    from prosthetic_grasp.experiments.studies.human_loso import figure_png
+
+    perfect = {"rate": 1.0, "ci95": [0.94, 0.9999999999999999], "n": 63}  # as the Wilson interval of 63/63 comes out
+    summary = {"expert": "reach", "subjects": {"08": {k: perfect for k in ("oracle", "expert", "learned",
+                                                                             "learned_solvable")}}}  # fmt: skip
+    figure_png(summary, tmp_path / "loso.png")
+    assert (tmp_path / "loso.png").stat().st_size > 0

@@ -246,7 +246,8 @@ def figure_png(summary: dict[str, Any], path: Path) -> None:
             if rate and rate["rate"] is not None:
                 x.append(i + (j - (len(bars) - 1) / 2) * width)
                 y.append(100 * rate["rate"])
-                err.append([100 * (rate["rate"] - rate["ci95"][0]), 100 * (rate["ci95"][1] - rate["rate"])])
+                low, high = rate["ci95"]  # a Wilson bound can miss a rate of 0 or 1 by a rounding error
+                err.append([100 * max(0.0, rate["rate"] - low), 100 * max(0.0, high - rate["rate"])])
         if x:
             ax.bar(x, y, width, yerr=np.array(err).T, color=color, label=label, capsize=2, ecolor="0.3")
     ax.set_xticks(range(len(subjects)), subjects)
