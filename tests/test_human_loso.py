@@ -43,6 +43,7 @@ def test_each_fold_trains_on_every_other_subject():
 def test_human_preset_trains_on_every_shipped_subject_with_the_reach_expert():
     config = make_config(preset="human")
     assert config.env.transport == "human" and config.env.subjects == "" and config.expert == "reach"
+    assert config.residual  # residual learning on that expert (docs/results.md, since 2026-12-18)
     assert len(config.env.human_reaches()) == 512
     assert make_config(preset="human", subjects="01,02").env.subjects == "01,02"
     assert make_config(preset="human", transport="min_jerk").env.transport == "min_jerk"

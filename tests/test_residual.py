@@ -1,6 +1,8 @@
 """Residual learning on the scripted expert (the training option `residual`): the agent's action is a correction
 added to the expert's command, D' holds corrections of zero, and a policy of zero corrections is the expert."""
 
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -10,7 +12,7 @@ from prosthetic_grasp.agent.normalization import ObservationNormalizer
 from prosthetic_grasp.cli import main
 from prosthetic_grasp.experiments.deployment.export import export_policy
 from prosthetic_grasp.experiments.rollout import run_episode
-from prosthetic_grasp.experiments.training.config import ConfigError, make_config
+from prosthetic_grasp.experiments.training.config import ConfigError, TrainConfig, make_config
 from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy, policy_payload
 from prosthetic_grasp.experiments.training.trainer import Trainer, make_env
 from prosthetic_grasp.expert.scripted_expert import make_expert, with_correction
@@ -94,3 +96,26 @@ def test_residual_run_trains_and_its_policy_file_acts(tmp_path):
 def test_residual_with_a_recorded_dataset_is_refused():
     with pytest.raises(ConfigError, match="residual learns a correction to the live expert"):
         make_config(residual=True, expert_dataset="demos.h5")
+
+
+def test_a_config_saved_before_residual_existed_stays_plain_though_its_preset_took_it_up():
+    old = make_config(preset="human").as_dict()
+    del old["residual"]
+    assert make_config(preset="human").residual and not TrainConfig.from_dict(old).residual
+
+
+def test_a_study_started_before_a_preset_changed_is_not_mixed_with_new_trials(tmp_path, capsys):
+    from prosthetic_grasp.experiments.studies.human_loso import make_trials
+    from prosthetic_grasp.experiments.studies.sweeps import check_trained_trials, trial_config, trial_dir
+
+    trials = make_trials(["01", "02"], seeds=1)
+    base = {"preset": "human"}
+    check_trained_trials(tmp_path, trials, base)  # nothing trained yet
+    saved = trial_config(trials[0], base).as_dict()
+    trial_dir(tmp_path, trials[0]).mkdir(parents=True)
+    (trial_dir(tmp_path, trials[0]) / "config.json").write_text(json.dumps(saved))
+    check_trained_trials(tmp_path, trials, base)  # the same settings: it continues
+    del saved["residual"]  # as written before the option existed: a plain run
+    (trial_dir(tmp_path, trials[0]) / "config.json").write_text(json.dumps(saved))
+    with pytest.raises(ValueError, match="holdout-01-seed0 was trained with residual=False"):
+        check_trained_trials(tmp_path, trials, base)

@@ -133,6 +133,8 @@ def run_experiment(
     _check_request(name, trials, base, out, sources, report_only)
     try:
         sweeps.check_or_write_spec(out, sweeps.sweep_spec(name, seeds, spec_base))
+        if not report_only:
+            sweeps.check_trained_trials(out, trials, base)
     except ValueError as exc:
         raise ExperimentError(str(exc)) from None
     if name == human_loso.NAME and not report_only:

@@ -203,6 +203,23 @@ def collect_results(out: Path, trials: list[Trial]) -> list[dict[str, Any]]:
     return rows
 
 
+def check_trained_trials(out: Path, trials: list[Trial], base: dict[str, Any]) -> None:
+    """ValueError when a trial already started in `out` trained another config than this version would give it
+    (a preset changed since): the sweep would mix the two."""
+    for t in trials:
+        config_file = trial_dir(out, t) / "config.json"
+        if not config_file.is_file():
+            continue
+        saved = json.loads(_learning_config(json.loads(config_file.read_text())))
+        now = json.loads(_learning_config(trial_config(t, base).as_dict()))
+        changed = [k for k in now if saved.get(k) != now[k]]
+        if changed:
+            k = changed[0]
+            raise ValueError(f"{out}: trial {t.name} was trained with {k}={saved.get(k)!r}, and this version's "
+                             f"settings give {k}={now[k]!r}; continuing would mix the two: use another --out "
+                             "(--report-only still reports what it holds)")  # fmt: skip
+
+
 def write_results_csv(rows: list[dict[str, Any]], path: Path) -> None:
     atomic_write_csv(path, rows, RESULT_FIELDS)
 

@@ -92,8 +92,10 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> TrainConfig:
-        """From a saved config.json (fields it lacks keep their defaults, retired ones are dropped), validated."""
-        return make_config(**{k: v for k, v in values.items() if k not in RETIRED_FIELDS})
+        """From a saved config.json, validated: fields added since it was written take the value they had then
+        (`ADDED_FIELDS`), other fields it lacks the preset's, retired ones are dropped."""
+        added = {k: v for k, v in ADDED_FIELDS.items() if k not in values}
+        return make_config(**added, **{k: v for k, v in values.items() if k not in RETIRED_FIELDS})
 
 
 COLLECTORS: tuple[str, ...] = ("inline", "process")
@@ -102,6 +104,10 @@ COLLECTORS: tuple[str, ...] = ("inline", "process")
 RETIRED_FIELDS: tuple[str, ...] = ("fused_update",)
 """Fields of older config.json files that no longer exist (0.3: the stacked update, now the one SAC)."""
 
+
+ADDED_FIELDS: dict[str, Any] = {"residual": False}
+"""Fields added after configs were first saved, with the behaviour of the versions before them: a config.json
+without the field gets this value, not the preset's (a preset may have taken the field up since)."""
 
 LEARNING_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(TrainConfig) if f.name != "env")
 
@@ -143,7 +149,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     "daily": {**FAST, "hidden": 256, "objects": "ycb", "expert": "object", "episodes": 600},
     # Real reaches (docs/differences.md, "The `human` preset"): the recorded reaches of all shipped
     # subjects (narrow them with subjects=...), the expert chosen on recorded reaches, 600 agent episodes.
-    "human": dict(transport="human", expert="reach", episodes=600),
+    "human": dict(transport="human", expert="reach", residual=True, episodes=600),
 }
 """Overrides of the TrainConfig defaults (and environment options) for each named preset."""
 
