@@ -104,7 +104,7 @@ def test_a_config_saved_before_residual_existed_stays_plain_though_its_preset_to
     assert make_config(preset="human").residual and not TrainConfig.from_dict(old).residual
 
 
-def test_a_study_started_before_a_preset_changed_is_not_mixed_with_new_trials(tmp_path, capsys):
+def test_a_study_started_before_a_preset_changed_is_not_mixed_with_new_trials(tmp_path):
     from prosthetic_grasp.experiments.studies.human_loso import make_trials
     from prosthetic_grasp.experiments.studies.sweeps import check_trained_trials, trial_config, trial_dir
 

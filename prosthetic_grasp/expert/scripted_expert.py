@@ -144,7 +144,6 @@ def make_expert(name: str, n_actions: int = 1) -> ScriptedExpert | ObjectExpert:
     return ScriptedExpert.preset(name, n_actions=n_actions)
 
 
-
 def with_correction(command: np.ndarray, correction: np.ndarray) -> np.ndarray:
     """An expert's `command` plus a learned `correction`, clipped to [-1, 1] (residual learning on the expert,
     the training option `residual`): a correction of zero leaves the expert's command."""

@@ -87,12 +87,17 @@ IMPLEMENTATION_FIELDS = ("torch_threads",)
 """Config fields that change how a trial computes, not what it learns: ignored when matching trials to reuse."""
 
 
-def _learning_config(config: dict[str, Any]) -> str:
-    """A trial's config as a key: defaults filled in for fields older versions did not save."""
+def _learning_settings(config: dict[str, Any]) -> dict[str, Any]:
+    """What a trial's config learns with: defaults filled in for fields older versions did not save."""
     from prosthetic_grasp.experiments.training.config import TrainConfig
 
     full = TrainConfig.from_dict(config).as_dict()
-    return json.dumps({k: v for k, v in sorted(full.items()) if k not in IMPLEMENTATION_FIELDS}, sort_keys=True)
+    return {k: v for k, v in full.items() if k not in IMPLEMENTATION_FIELDS}
+
+
+def _learning_config(config: dict[str, Any]) -> str:
+    """A trial's config as a key (`_learning_settings`, as sorted JSON)."""
+    return json.dumps(_learning_settings(config), sort_keys=True)
 
 
 def _link_or_copy(src: str, dst: str) -> None:
@@ -210,8 +215,8 @@ def check_trained_trials(out: Path, trials: list[Trial], base: dict[str, Any]) -
         config_file = trial_dir(out, t) / "config.json"
         if not config_file.is_file():
             continue
-        saved = json.loads(_learning_config(json.loads(config_file.read_text())))
-        now = json.loads(_learning_config(trial_config(t, base).as_dict()))
+        saved = _learning_settings(json.loads(config_file.read_text()))
+        now = _learning_settings(trial_config(t, base).as_dict())
         changed = [k for k in now if saved.get(k) != now[k]]
         if changed:
             k = changed[0]

@@ -47,8 +47,13 @@ class TrainedPolicy:
         self.obs_inv_std = np.asarray(payload["obs_inv_std"], dtype=np.float32)
         self.obs_clip = float(payload["obs_clip"])
         self.n_obs, self.n_act = n_obs, n_act
-        self.residual = bool(cfg.get("residual", False))
-        self.expert = make_expert(cfg.get("expert", "paper"), n_actions=n_act) if self.residual else None
+        # A residual policy's expert, whose command it corrects (None: the policy's action is the command).
+        self.expert = make_expert(cfg.get("expert", "paper"), n_actions=n_act) if cfg.get("residual") else None
+
+    @property
+    def residual(self) -> bool:
+        """Trained with `residual`: it acts by correcting its scripted expert."""
+        return self.expert is not None
 
     @classmethod
     def from_file(cls, path: str | Path) -> TrainedPolicy:
