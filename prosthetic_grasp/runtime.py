@@ -10,6 +10,11 @@ of the run's observation set) and gets commands in [-1, 1].
     controller = GraspController("policy.onnx")
     command = controller(measurement)        # float64 measurement (n_obs,) -> float32 command (n_act,)
 
+A policy trained with `residual` corrects its scripted expert: the controller computes the expert's command
+(eq. 5) from the same measurement and adds the policy's correction. The expert reads the distance to the object
+relative to its value at the start of the reach, so call `controller.reset()` when a reach begins (the next
+measurement sets that reference, as the simulator's reset does); other policies keep no state.
+
 A palm-camera student (`prosthetic-grasp distill`, observation set O6) takes the sensed vector and the
 camera's raw uint8 image: `controller(sensed, image=image)` (or `controller({"image": ..., "sensed": ...})`).
 """
@@ -66,6 +71,14 @@ class GraspController:
         self.n_obs: int = int(self.metadata["n_obs"])
         self.n_act: int = int(self.metadata["n_act"])
         self.obs_set: str = self.metadata["obs_set"]
+        # A residual policy's expert (export.residual_metadata): its rule, and where its inputs lie in x.
+        self.residual: dict | None = self.metadata.get("residual")
+        self._reference_distance: float | None = None
+        if self.residual is not None and "joints" in self.residual["closure"]:
+            c = self.residual["closure"]
+            self._proximal = np.array(c["joints"], dtype=np.intp)
+            self._proximal_open = np.array(c["open"], dtype=np.float64)
+            self._inv_proximal_span = 1.0 / (np.array(c["closed"], dtype=np.float64) - self._proximal_open)
         self._input = np.empty((1, self.n_obs), dtype=np.float64)
         self._output = np.empty((1, self.n_act), dtype=np.float32)
         if backend == "onnxruntime":  # bound once to these arrays: a call copies nothing and allocates nothing
@@ -120,6 +133,30 @@ class GraspController:
         out = h @ w_out[:, : self.n_act] + b_out[: self.n_act]
         return np.clip(np.tanh(out), -1.0, 1.0)
 
+    def reset(self) -> None:
+        """A reach begins: the next measurement's distance to the object is the reference of the normalized
+        distance that a residual policy's expert reads (a no-op for other policies)."""
+        self._reference_distance = None
+
+    def _expert_command(self, x: np.ndarray) -> np.float32:
+        """The residual policy's scripted expert (eq. 5) on the measurement `x`."""
+        assert self.residual is not None
+        rule, where = self.residual["expert"], self.residual["distance"]
+        if "r_rel" in where:
+            i = where["r_rel"]
+            distance = math.hypot(float(x[i]), float(x[i + 1]))
+        else:
+            distance = float(x[where["abs_r_rel_xy"]])
+        if self._reference_distance is None:
+            self._reference_distance = max(distance, 1e-9)
+        if "element" in self.residual["closure"]:
+            closure = float(x[self.residual["closure"]["element"]])
+        else:
+            closure = max(((x[self._proximal] - self._proximal_open) * self._inv_proximal_span).tolist())
+        near = distance / self._reference_distance < rule["critical_distance"] or distance < rule["close_distance"]
+        target = rule["h_closed"] if near else rule["h_open"]
+        return np.float32(np.clip(rule["gain"] * (target - closure), -1.0, 1.0))
+
     def __call__(self, measurement: np.ndarray | dict[str, np.ndarray], image: np.ndarray | None = None) -> np.ndarray:
         """The command (n_act,) in [-1, 1] for one measurement (n_obs,) (a student: the sensed vector, and the
         camera `image`, or both as O6's dict); ValueError on a wrong size or NaN."""
@@ -143,6 +180,10 @@ class GraspController:
             bad = np.flatnonzero(~np.isfinite(x[0]))
             raise ValueError(f"measurement has NaN or infinite values at index {', '.join(map(str, bad[:5]))}")
         if self.backend == "numpy":
-            return self._run_numpy(x[0])
-        self._session.run_with_iobinding(self._binding)
-        return self._output[0].copy()
+            out = self._run_numpy(x[0])
+        else:
+            self._session.run_with_iobinding(self._binding)
+            out = self._output[0].copy()
+        if self.residual is None:
+            return out
+        return np.clip(self._expert_command(x[0]) + out, -1.0, 1.0).astype(np.float32)

@@ -76,13 +76,63 @@ def test_a_residual_policy_of_zero_corrections_is_its_expert():
         np.testing.assert_array_equal(np.array(a.actions), np.array(b.actions))
     with pytest.raises(ValueError, match="needs the step's info"):
         residual(np.zeros(env.observation_space.shape[0]))
-    with pytest.raises(ValueError, match="trained with residual"):
-        export_policy(residual, "torchscript", "/nonexistent/controller.pt")
     plain = TrainedPolicy({**payload, "config": {**payload["config"], "residual": False}})
     assert not plain(np.zeros(env.observation_space.shape[0])).any()  # a plain policy is its own action
 
 
-def test_residual_run_trains_and_its_policy_file_acts(tmp_path):
+def _random_residual_policy(obs_set: str, expert: str = "reach") -> tuple[TrainedPolicy, dict]:
+    """A residual policy with non-trivial weights and normalization fitted on expert episodes."""
+    config = make_config(residual=True, expert=expert, obs_set=obs_set)
+    env = make_env(config)
+    n_obs = env.observation_space.shape[0]
+    torch.manual_seed(1)
+    policy = TanhGaussianPolicy(n_obs, 1, hidden=32)
+    for p in policy.parameters():
+        p.data.normal_(0.0, 0.3)
+    norm = ObservationNormalizer(n_obs)
+    for seed in range(2):
+        norm.update(np.array(run_episode(env, lambda obs, info: make_expert("reach").act(info), seed,
+                                         record=True).observations))  # fmt: skip
+    return TrainedPolicy(policy_payload(policy.state_dict(), norm, {**config.as_dict(), "hidden": 32})), config
+
+
+@pytest.mark.parametrize("obs_set, backend", [("O0", "onnxruntime"), ("O3", "numpy")])
+def test_an_exported_residual_policy_commands_what_it_does_in_simulation(obs_set, backend, tmp_path):
+    from prosthetic_grasp.runtime import GraspController
+
+    policy, config = _random_residual_policy(obs_set)
+    controller = GraspController(export_policy(policy, "onnx", tmp_path / "residual.onnx"), backend=backend)
+    env = make_env(config)
+    ours, reference, corrections = [], [], []
+    for seed in (4, 5):
+        obs, info = env.reset(seed=seed)
+        controller.reset()  # a reach begins: its first measurement is the normalized distance's reference
+        done = False
+        while not done:
+            action = policy(obs, info)
+            ours.append(controller(obs))
+            reference.append(action)
+            corrections.append(action - make_expert("reach").act(info))
+            obs, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+    assert np.abs(np.array(ours) - np.array(reference)).max() < 1e-5
+    assert np.abs(np.array(corrections)).max() > 0.1  # the policy does correct its expert: a real comparison
+
+
+def test_export_refuses_a_residual_policy_a_controller_cannot_compose(tmp_path):
+    policy, _ = _random_residual_policy("O5")  # closure and normalized distance, but not the distance in m
+    with pytest.raises(ValueError, match="export needs O0, O1, O3 or O4"):
+        export_policy(policy, "onnx", tmp_path / "p.onnx")
+    policy, _ = _random_residual_policy("O0")
+    with pytest.raises(ValueError, match="ONNX only"):
+        export_policy(policy, "torchscript", tmp_path / "p.pt")
+    policy, _ = _random_residual_policy("O0", expert="object")  # it reads which item it carries
+    with pytest.raises(ValueError, match="expert 'object'"):
+        export_policy(policy, "onnx", tmp_path / "p.onnx")
+    assert not (tmp_path / "p.onnx").exists() and not (tmp_path / "p.pt").exists()
+
+
+def test_residual_run_trains_and_its_policy_file_acts(tmp_path, capsys):
     run = tmp_path / "run"
     assert main(["train", "--no-progress", "--out", str(run), "--residual", "--expert", "reach",
                  *[f"--{k.replace('_', '-')}={v}" for k, v in SMALL.items()]]) == 0  # fmt: skip
@@ -91,6 +141,16 @@ def test_residual_run_trains_and_its_policy_file_acts(tmp_path):
     torch.manual_seed(0)
     episode = run_episode(make_env(make_config(residual=True)), policy, 5)
     assert episode.length > 0
+    # The run exports for a controller (ONNX, the expert's rule in its metadata); TorchScript is refused in a line.
+    assert main(["export", str(run), "--format", "onnx", "--out", str(tmp_path / "c.onnx")]) == 0
+    from prosthetic_grasp.runtime import GraspController
+
+    rule = GraspController(tmp_path / "c.onnx").residual["expert"]
+    assert rule == {k: getattr(make_expert("reach"), k) for k in rule}
+    capsys.readouterr()
+    assert main(["export", str(run), "--format", "torchscript", "--out", str(tmp_path / "c.pt")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "ONNX only" in err and len(err.splitlines()) == 1 and not (tmp_path / "c.pt").exists()
 
 
 def test_residual_with_a_recorded_dataset_is_refused():

@@ -5,6 +5,10 @@ mean and standard deviation, clip at the run's bound, take the policy's mean, sq
 [-1, 1]. It accepts one measurement (n_obs,) or a batch (batch, n_obs) in float64; normalization runs in
 float64 and the network in float32, exactly as `TrainedPolicy` does.
 
+A policy trained with `residual` exports its correction network the same way, with its scripted expert's
+parameters and where the expert's inputs lie in the measurement (`residual_metadata`) in the file's metadata:
+the runtime adds the expert's command to the correction, as `TrainedPolicy` does (ONNX only).
+
 A palm-camera student (`distill`) exports with two inputs, the raw uint8 image (batch, height, width,
 channels) and the sensed vector (batch, n_sensed) in float64; its image scaling and normalization are inside.
 """
@@ -21,7 +25,12 @@ import torch
 from torch import nn
 
 from prosthetic_grasp.experiments.atomic_files import atomic_path, atomic_write_bytes
-from prosthetic_grasp.experiments.training.trained_policy import DistilledPolicy, RunPolicy, TrainedPolicy
+from prosthetic_grasp.experiments.training.trained_policy import (
+    DistilledPolicy,
+    RunPolicy,
+    TrainedPolicy,
+    residual_metadata,
+)
 from prosthetic_grasp.runtime import IMAGE_INPUT, INPUT_NAME, METADATA_KEY, OUTPUT_NAME, SENSED_INPUT
 
 FORMATS: dict[str, str] = {"onnx": ".onnx", "torchscript": ".pt"}
@@ -64,9 +73,10 @@ def export_policy(policy: RunPolicy, fmt: str, out: str | Path, source: str = ""
         raise ValueError(problem)
     if not str(out).endswith(FORMATS[fmt]):
         raise ValueError(f"--out {str(out)!r} must end in {FORMATS[fmt]} for --format {fmt}")
-    if isinstance(policy, TrainedPolicy) and policy.residual:
-        raise ValueError("this policy was trained with residual (a correction to its scripted expert, which reads "
-                         "the simulator's info); export supports policies of observations alone: train without it")
+    residual = residual_metadata(policy) if isinstance(policy, TrainedPolicy) and policy.residual else None
+    if residual is not None and fmt != "onnx":
+        raise ValueError("a residual policy exports to ONNX only (the runtime adds its expert's command): "
+                         "use --format onnx")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     if isinstance(policy, DistilledPolicy):
@@ -77,6 +87,8 @@ def export_policy(policy: RunPolicy, fmt: str, out: str | Path, source: str = ""
     metadata = {"n_obs": policy.n_obs, "n_act": policy.n_act, "obs_set": env.obs_set, "obs_clip": module.obs_clip,
                 "layers": cfg["layers"], "action_mode": env.action_mode, "source": source,
                 "seed": cfg.get("seed")}  # fmt: skip
+    if residual is not None:
+        metadata["residual"] = residual
     return _write(module, {INPUT_NAME: torch.zeros(1, policy.n_obs, dtype=torch.float64)}, metadata, fmt, out,
                   script=True)
 

@@ -11,9 +11,11 @@ import torch
 
 from prosthetic_grasp.agent.networks import TanhGaussianPolicy
 from prosthetic_grasp.agent.normalization import ObservationNormalizer, normalize
+from prosthetic_grasp.env.hands import load_hand
+from prosthetic_grasp.env.observations import OBS_SETS, element_sizes
 from prosthetic_grasp.experiments.training.checkpoint import CorruptCheckpointError, load_checkpoint
 from prosthetic_grasp.experiments.training.config import env_of
-from prosthetic_grasp.expert.scripted_expert import make_expert, with_correction
+from prosthetic_grasp.expert.scripted_expert import ScriptedExpert, make_expert, with_correction
 
 
 def policy_payload(policy_state: dict, normalizer: ObservationNormalizer, config: dict, **extra: Any) -> dict:
@@ -78,6 +80,39 @@ class TrainedPolicy:
         if info is None:
             raise ValueError("a residual policy corrects its expert, which needs the step's info (closure, distances)")
         return with_correction(self.expert.act(info), action)
+
+
+def residual_metadata(policy: TrainedPolicy) -> dict[str, Any]:
+    """What a controller needs to compose a residual policy's command from the measurement alone: its expert's
+    parameters (eq. 5), and where the expert's inputs lie in the measurement vector: the table-plane distance
+    to the object axis (`r_rel`'s first two entries, or `abs_r_rel_xy`) and the closure h (its element, or the
+    proximal joints' angles with their open and closed angles). ValueError when the policy cannot have them."""
+    expert = policy.expert
+    if not isinstance(expert, ScriptedExpert):
+        raise ValueError(f"this policy corrects the expert {policy.config.get('expert')!r}, which reads which item "
+                         "it carries (a controller cannot): a deployable residual policy trains with --expert "
+                         "paper, reach or open")  # fmt: skip
+    env = policy.env_options
+    hand = load_hand(env.hand)
+    sizes, starts, at = element_sizes(hand.n_joints), {}, 0
+    for element in OBS_SETS[env.obs_set]:
+        starts[element], at = at, at + sizes[element]
+    need = "its expert reads the distance to the object and the closure: export needs O0, O1, O3 or O4"
+    if "r_rel" in starts:
+        distance = {"r_rel": starts["r_rel"]}
+    elif "abs_r_rel_xy" in starts:
+        distance = {"abs_r_rel_xy": starts["abs_r_rel_xy"]}
+    else:
+        raise ValueError(f"a residual policy on obs_set={env.obs_set}: {need}")
+    if "closure" in starts:
+        closure: dict[str, Any] = {"element": starts["closure"]}
+    elif "position" in starts:  # h from the proximal joints' angles, as the environment reads it
+        joints = [starts["position"] + hand.joints.index(name) for name in hand.proximal_joints]
+        closure = {"joints": joints, "open": list(hand.open), "closed": list(hand.closed)}
+    else:
+        raise ValueError(f"a residual policy on obs_set={env.obs_set}: {need}")
+    rule = {k: getattr(expert, k) for k in ("gain", "h_open", "h_closed", "critical_distance", "close_distance")}
+    return {"expert": rule, "distance": distance, "closure": closure}
 
 
 def _read_payload(path: Path) -> dict[str, Any]:
