@@ -179,3 +179,12 @@ def test_a_study_started_before_a_preset_changed_is_not_mixed_with_new_trials(tm
     (trial_dir(tmp_path, trials[0]) / "config.json").write_text(json.dumps(saved))
     with pytest.raises(ValueError, match="holdout-01-seed0 was trained with residual=False"):
         check_trained_trials(tmp_path, trials, base)
+
+
+def test_the_per_object_study_of_a_residual_policy_shows_the_expert_it_corrects(tmp_path):
+    from prosthetic_grasp.env.options import EnvOptions
+    from prosthetic_grasp.experiments.studies.robustness import run_per_object
+
+    policy, _ = _random_residual_policy("O0")
+    rows = run_per_object(tmp_path, policy, EnvOptions(objects="peach"), episodes=1)
+    assert [r["policy"] for r in rows] == ["trained", "expert", "object expert", "reach expert"]

@@ -268,12 +268,16 @@ def run_per_object(
     policy_key: str = "policy",
 ) -> list[dict[str, Any]]:
     """`evaluate --per-object`: the run's `policy`, the paper's expert and the expert `"object"` on each item of
-    `options.objects`, the same `episodes` seeds for every item and policy, written to RUN_DIR/objects.json.
-    Finished items are kept in RUN_DIR/object_cells/<policy_key>/, so a study started again resumes."""
+    `options.objects` (and, for a residual policy, the expert it corrects, as "NAME expert"), the same `episodes`
+    seeds for every item and policy, written to RUN_DIR/objects.json. Finished items are kept in
+    RUN_DIR/object_cells/<policy_key>/, so a study started again resumes."""
     cells = object_cells(options)
     ProstheticGraspEnv(options).close()  # a bad option fails here, before any episode
     policies: dict[str, Callable[[int], Policy]] = {
         "trained": SamePolicy(policy), "expert": expert_policy, "object expert": partial(make_expert, "object")}
+    base = getattr(policy, "config", {}).get("expert", "paper") if getattr(policy, "residual", False) else None
+    if base is not None and f"{base} expert" not in policies:
+        policies[f"{base} expert"] = partial(make_expert, base)
     cells_dir = run_dir / "object_cells" / policy_key
     rows = measure_cells(options, cells, policies, episodes, seed, workers=workers, cells_dir=cells_dir)
     atomic_write_text(run_dir / "objects.json", json.dumps(rows, indent=1))
