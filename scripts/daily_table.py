@@ -8,7 +8,8 @@
 
 Each JSON is a run's RUN_DIR/objects.json (`prosthetic-grasp evaluate RUN --per-object`; the same seeds for every
 run). Columns: the oracle of the expert family (from the `solvable --objects` table: the seeds the object expert
-was chosen on), the paper's expert and the object expert (from the first file: they are the same in every file),
+was chosen on), the paper's expert, the object expert and the reach expert (from the first file that measured
+each: they are the same in every file; a residual policy's file has its base expert),
 then each group's median over its seeds, each seed's rate, and the 95 % Wilson interval of its pooled episodes.
 With --grid, the files are RUN_DIR/robustness.json (`evaluate --robustness`): per cell, the paper's expert and
 each group's median and seeds, and the cells of levels 1-2 below 90 %.
@@ -39,10 +40,14 @@ def main(oracle_csv: str, groups: list[str]) -> int:
     oracle = {item: float(matrix[np.array([r["object"] == item for r in table])].max(1).mean())
               for item in dict.fromkeys(r["object"] for r in table)}  # fmt: skip
     named = {label: files.split(",") for label, files in (g.split("=", 1) for g in groups)}
-    first = next(iter(named.values()))[0]
-    scripted = {p: rates(first, p) for p in ("expert", "object expert")}
+    files = [f for group in named.values() for f in group]
+    scripted = {}  # each scripted policy from the first file that measured it (the same seeds in every file)
+    for policy in ("expert", "object expert", "reach expert"):
+        found = next((r for r in (rates(f, policy) for f in files) if r), None)
+        if found:
+            scripted[policy] = found
     runs = {label: [rates(f, "trained") for f in files] for label, files in named.items()}
-    header = ["object", "oracle", "paper's expert", "object expert"]
+    header = ["object", "oracle", "paper's expert", *list(scripted)[1:]]
     header += [f"{g} (median; seeds; pooled 95 %)" for g in runs]
     print("| " + " | ".join(header) + " |\n|" + "---|" * len(header))
     medians: dict[str, list[float]] = {g: [] for g in runs}

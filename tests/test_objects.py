@@ -138,7 +138,7 @@ def test_the_daily_preset_trains_across_the_catalogue_and_evaluates_per_object(t
     from prosthetic_grasp.experiments.training.config import make_config
 
     config = make_config("daily")
-    assert (config.env.objects, config.expert, config.twin_q, config.bc_weight) == ("ycb", "object", True, 1.0)
+    assert (config.env.objects, config.expert, config.residual, config.twin_q) == ("ycb", "reach", True, True)
     run = tmp_path / "daily"
     assert main(["train", "--preset", "daily", "--no-progress", "--out", str(run), "--frames", "300",
                  "--learning-starts", "100", "--epoch-frames", "150", "--test-episodes", "1"]) == 0  # fmt: skip
@@ -147,7 +147,8 @@ def test_the_daily_preset_trains_across_the_catalogue_and_evaluates_per_object(t
     assert main(argv) == 0
     rows = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert [(r["label"], r["policy"]) for r in rows] == [
-        (item, policy) for item in ("peach", "mug") for policy in ("trained", "expert", "object expert")]
+        (item, policy) for item in ("peach", "mug")
+        for policy in ("trained", "expert", "object expert", "reach expert")]  # the last: the expert it corrects
     assert all(r["episodes"] == 2 for r in rows) and json.loads((run / "objects.json").read_text()) == rows
     assert len(list((run / "object_cells").glob("*/object-*.json"))) == 2  # kept, so the study resumes
     refused = ((["--objects", ""], "--per-object needs objects"), (["--robustness"], "two studies"),
