@@ -13,6 +13,7 @@ rates compare with its table reach by reach. Prints each member's success per su
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import itertools
 import json
 import sys
@@ -27,17 +28,16 @@ from prosthetic_grasp.env.scene_constants import CONTROL_TIMESTEP
 from prosthetic_grasp.experiments.rollout import run_episode
 from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
 from prosthetic_grasp.experiments.studies.solvability import GRASP_POINT_SEED, reach_env
-from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS
+from prosthetic_grasp.expert.scripted_expert import ScriptedExpert
 
 
 class Rule:
     """The `reach` expert with a time-to-contact trigger (`tau`, s) and its own opening gain."""
 
     def __init__(self, tau: float = 0.0, opening_gain: float | None = None, **changes: float) -> None:
-        p = {**EXPERT_PRESETS["reach"], **changes}
-        self.gain, self.h_open, self.h_closed = p["gain"], p["h_open"], p["h_closed"]
-        self.critical_distance, self.close_distance = p["critical_distance"], p["close_distance"]
-        self.tau, self.opening_gain = tau, self.gain if opening_gain is None else opening_gain
+        self.expert = dataclasses.replace(ScriptedExpert.preset("reach"), **changes)
+        self.tau = tau
+        self.opening_gain = self.expert.gain if opening_gain is None else opening_gain
         self.previous: float | None = None
 
     def __call__(self, obs: np.ndarray, info: Mapping[str, Any]) -> np.ndarray:
@@ -46,9 +46,9 @@ class Rule:
             self.previous = None
         speed = 0.0 if self.previous is None else (self.previous - d) / CONTROL_TIMESTEP
         self.previous = d
-        closing = info["normalized_distance"] < self.critical_distance or d < self.close_distance
-        closing = closing or (self.tau > 0 and speed > 0.05 and d / speed < self.tau)
-        target, gain = (self.h_closed, self.gain) if closing else (self.h_open, self.opening_gain)
+        e = self.expert
+        closing = e.is_closing(info) or (self.tau > 0 and speed > 0.05 and d / speed < self.tau)
+        target, gain = (e.h_closed, e.gain) if closing else (e.h_open, self.opening_gain)
         return np.full(1, np.clip(gain * (target - info["closure"]), -1.0, 1.0), dtype=np.float32)
 
 

@@ -28,7 +28,6 @@ from prosthetic_grasp.experiments.studies.human_loso import held_out_episodes
 from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
 from prosthetic_grasp.experiments.studies.solvability import member_index, member_success, read_table
 from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
-from prosthetic_grasp.experiments.training.config import env_of
 from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
 from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS
 
@@ -44,10 +43,10 @@ def trial_runs(study: Path) -> list[tuple[str, str, Path]]:
 
 def measure(name: str, subject: str, run: str, stretch: float) -> dict[str, Any]:
     """One trial's final policy on each reach of its held-out subject at time stretch `stretch`."""
-    config = json.loads((Path(run) / "config.json").read_text())
-    options = env_of(config).replace(time_stretch=stretch)
-    rows = held_out_episodes(load_run_policy(run, "final"), options, subject, int(config["seed"]))
-    return {"trial": name, "subject": subject, "seed": int(config["seed"]), "stretch": stretch,
+    policy = load_run_policy(run, "final")  # its file holds the run's config: the world it was trained in
+    seed = int(policy.config["seed"])
+    rows = held_out_episodes(policy, policy.env_options.replace(time_stretch=stretch), subject, seed)
+    return {"trial": name, "subject": subject, "seed": seed, "stretch": stretch,
             "successes": int(sum(r["success"] for r in rows)), "episodes": len(rows),
             "outcomes": {o: sum(r["outcome"] == o for r in rows) for o in {r["outcome"] for r in rows}}}  # fmt: skip
 

@@ -22,6 +22,7 @@ from prosthetic_grasp.env.observations import (
     PIXEL_OBS_SETS,
     SENSED_BOUND,
     element_sizes,
+    obs_set_layout,
     sensed_size,
 )
 from prosthetic_grasp.env.options import EnvOptions
@@ -515,11 +516,7 @@ class ProstheticGraspEnv(gym.Env):
     def _state_layout(self, obs_set: str) -> list[tuple[str, int, int]]:
         """(element, start, stop) of each element of state observation set `obs_set`, cached."""
         if obs_set not in self._layouts:
-            layout: list[tuple[str, int, int]] = []
-            for element in OBS_SETS[obs_set]:
-                start = layout[-1][2] if layout else 0
-                layout.append((element, start, start + self._sizes[element]))
-            self._layouts[obs_set] = layout
+            self._layouts[obs_set] = obs_set_layout(obs_set, self.hand.n_joints)
         return self._layouts[obs_set]
 
     def state_observation(self, obs_set: str) -> np.ndarray:

@@ -45,6 +45,15 @@ OBS_SETS: dict[str, tuple[str, ...]] = {
 """The elements of each observation set, in the order they are concatenated."""
 
 
+def obs_set_layout(name: str, n_joints: int = PAPER_HAND_JOINTS) -> list[tuple[str, int, int]]:
+    """(element, start, stop) of each element of state set `name` in its vector, for a hand of `n_joints`."""
+    sizes, layout, start = element_sizes(n_joints), [], 0
+    for element in OBS_SETS[name]:
+        layout.append((element, start, start + sizes[element]))
+        start += sizes[element]
+    return layout
+
+
 def obs_set_size(name: str, n_joints: int = PAPER_HAND_JOINTS) -> int:
     """Length of the observation vector of set `name` (one of OBS_SETS) for a hand of `n_joints` joints."""
     sizes = element_sizes(n_joints)

@@ -12,7 +12,7 @@ import torch
 from prosthetic_grasp.agent.networks import TanhGaussianPolicy
 from prosthetic_grasp.agent.normalization import ObservationNormalizer, normalize
 from prosthetic_grasp.env.hands import load_hand
-from prosthetic_grasp.env.observations import OBS_SETS, element_sizes
+from prosthetic_grasp.env.observations import obs_set_layout
 from prosthetic_grasp.experiments.training.checkpoint import CorruptCheckpointError, load_checkpoint
 from prosthetic_grasp.experiments.training.config import env_of
 from prosthetic_grasp.expert.scripted_expert import ScriptedExpert, make_expert, with_correction
@@ -94,9 +94,7 @@ def residual_metadata(policy: TrainedPolicy) -> dict[str, Any]:
                          "paper, reach or open")  # fmt: skip
     env = policy.env_options
     hand = load_hand(env.hand)
-    sizes, starts, at = element_sizes(hand.n_joints), {}, 0
-    for element in OBS_SETS[env.obs_set]:
-        starts[element], at = at, at + sizes[element]
+    starts = {element: start for element, start, _ in obs_set_layout(env.obs_set, hand.n_joints)}
     need = "its expert reads the distance to the object and the closure: export needs O0, O1, O3 or O4"
     if "r_rel" in starts:
         distance = {"r_rel": starts["r_rel"]}
