@@ -709,7 +709,8 @@ def _cmd_objects(args: argparse.Namespace) -> int:
         size = " x ".join(f"{100 * v:.1f}" for v in item.size)
         print(f"| {name} | {item.ycb} | {item.shape} | {size} | {1000 * item.mass:.0f} | "
               f"{item.material} ({item.friction:g}) |")  # fmt: skip
-    print("objects=ycb draws from all of them; --objects NAME[,NAME...] from those named")
+    print("--objects ycb draws from the YCB items (all but paper_cylinder); --objects NAME[,NAME...] from those "
+          "named, where ycb stands for all YCB items (e.g. ycb,paper_cylinder)")
     return 0
 
 

@@ -10,14 +10,17 @@ import pytest
 
 from prosthetic_grasp.cli import main
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
-from prosthetic_grasp.env.objects import CATALOGUE, SIZE_LIMITS, check_item, parse_objects
+from prosthetic_grasp.env.objects import CATALOGUE, SIZE_LIMITS, YCB_ITEMS, check_item, parse_objects
 from prosthetic_grasp.env.options import EnvOptionError, EnvOptions
 from prosthetic_grasp.experiments.rollout import run_episode
 from prosthetic_grasp.expert import ScriptedExpert
 
 
 def test_every_item_has_its_published_size_within_what_a_hand_can_lift():
-    assert len(CATALOGUE) >= 15 and parse_objects("ycb") == tuple(CATALOGUE)
+    assert len(YCB_ITEMS) >= 15 and parse_objects("ycb") == YCB_ITEMS == tuple(n for n in CATALOGUE if n in YCB_ITEMS)
+    assert set(CATALOGUE) - set(YCB_ITEMS) == {"paper_cylinder"}
+    assert parse_objects("ycb,paper_cylinder") == (*YCB_ITEMS, "paper_cylinder")
+    assert parse_objects("plum,ycb") == ("plum", *(n for n in YCB_ITEMS if n != "plum"))
     for item in CATALOGUE.values():
         check_item(item)
         assert SIZE_LIMITS["mass"][0] <= item.mass <= SIZE_LIMITS["mass"][1]
@@ -35,6 +38,8 @@ def test_each_reset_draws_an_item_that_rests_on_the_table_as_catalogued():
         turns.add(round(info["world"]["object_turn"], 3))
         assert env.model.body_mass[env._object_body] == pytest.approx(item.mass)
         assert env._handle_geom >= 0 and bool(env.model.geom_contype[env._handle_geom]) == (item.shape == "mug")
+        if not item.turns:  # round about the vertical: resting unturned, as the paper's cylinder
+            assert np.array_equal(env.data.qpos[env._obj_qadr + 3 : env._obj_qadr + 7], [1.0, 0.0, 0.0, 0.0])
         if seed < 12:  # it lies still where it was put: 0.3 s with the hand still far away
             start = env.data.qpos[env._obj_qadr : env._obj_qadr + 3].copy()
             for _ in range(15):
@@ -49,6 +54,15 @@ def test_the_expert_grasps_a_soup_can_and_a_tennis_ball():
     for name in ("tomato_soup_can", "tennis_ball"):
         env = ProstheticGraspEnv(objects=name)
         assert sum(run_episode(env, ScriptedExpert(), seed).success for seed in range(3)) >= 2, name
+
+
+def test_the_paper_cylinder_as_an_item_replays_the_paper_world():
+    paper, item = ProstheticGraspEnv(), ProstheticGraspEnv(objects="paper_cylinder")
+    for seed in (0, 1):
+        a = run_episode(paper, ScriptedExpert.preset("reach"), seed, record=True)
+        b = run_episode(item, ScriptedExpert.preset("reach"), seed, record=True)
+        assert a.success and b.success and a.length == b.length
+        assert np.abs(np.array(a.observations) - np.array(b.observations)).max() < 1e-4
 
 
 def test_the_paper_world_has_no_catalogue_and_no_handle():
@@ -119,7 +133,7 @@ def test_the_object_expert_acts_as_the_member_chosen_for_the_item_it_holds():
     from prosthetic_grasp.experiments.studies.solvability import FAMILY, member_index
     from prosthetic_grasp.expert.scripted_expert import OBJECT_MEMBERS, ObjectExpert
 
-    assert set(OBJECT_MEMBERS) == set(CATALOGUE)
+    assert set(OBJECT_MEMBERS) == set(YCB_ITEMS)
     assert all(FAMILY[member_index(v)] == {**FAMILY[0], **v} for v in OBJECT_MEMBERS.values())
     demonstrator = ObjectExpert()
     for options, member in ((EnvOptions(objects="plum"), ScriptedExpert(**OBJECT_MEMBERS["plum"])),

@@ -51,6 +51,7 @@ from prosthetic_grasp.env.transport import (
 
 MIN_GRASP_HEIGHT: float = 0.05  # (m) palm centre at the grasp point, at least (palm half height 0.045 m).
 RENDER_MODES: tuple[str, ...] = ("rgb_array",)
+_UPRIGHT: np.ndarray = np.array([1.0, 0.0, 0.0, 0.0])  # the identity quaternion: an object resting unturned
 
 
 PHYSICS_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -120,7 +121,7 @@ class ProstheticGraspEnv(gym.Env):
     values in info (closure, distance, normalized_distance) are noisy and late alike; object_height,
     lifted and is_success stay true. `info["world"]` at reset holds the draw.
 
-    `objects` ("ycb" or item names; env/objects.py) replaces the cylinder by an item of the YCB catalogue drawn
+    `objects` ("ycb" and/or item names; env/objects.py) replaces the cylinder by an item of the catalogue drawn
     at each reset (cans, boxes, bottles, a mug, fruit, balls at their published sizes and masses; boxes and mugs
     at any yaw); `info["world"]["object"]` names it. `carry="compliant"` (env/carry.py) carries the hand through
     a human arm's stiffness, damping and force limits about the wrist pose instead of the paper's rigid weld.
@@ -351,11 +352,13 @@ class ProstheticGraspEnv(gym.Env):
         start, grasp, yaw = self._sample_reach(
             placed.radius - sc.OBJECT_RADIUS, world["lateral_offset"] or 0.0, placed.height
         )
-        # Symmetric about its axis except a box, which is turned to face the hand (identity for the paper).
-        if world.get("object"):  # an item's body frame: x along the approach, then turned by its draw
-            facing = yaw_quat(yaw + world["object_turn"])
+        # Symmetric about its axis except a box, which is turned to face the hand (identity for the paper). An
+        # item with a front: x along the approach, then turned by its draw; one without rests unturned, as the
+        # paper's cylinder does, so its pose and spin in the observation do not depend on the approach.
+        if world.get("object"):
+            facing = yaw_quat(yaw + world["object_turn"]) if CATALOGUE[world["object"]].turns else _UPRIGHT
         else:
-            facing = yaw_quat(yaw) if world["object_shapes"] == "box" else np.array([1.0, 0.0, 0.0, 0.0])
+            facing = yaw_quat(yaw) if world["object_shapes"] == "box" else _UPRIGHT
         start, quat = self._make_transport(world, start, grasp, yaw)
         d.qpos[self._hand_qadr : self._hand_qadr + 3] = start
         d.qpos[self._hand_qadr + 3 : self._hand_qadr + 7] = quat

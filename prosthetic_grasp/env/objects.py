@@ -8,10 +8,12 @@ each is a solid of uniform density with the item's mass. Friction is a coefficie
 (`FRICTION`, docs/differences.md gives the source); the object's value governs its contacts with the hand
 and the table.
 
-With `objects` set (EnvOptions: "ycb" or a list of names), each reset draws one item uniformly and, for
-items that have a front (boxes, bottles, the mug, the banana), a yaw uniform in [0, 2 pi) about the vertical
-relative to the hand's approach. The paper's cylinder stays the default object (objects="") and its world
-is untouched. Needs no task: only the model.
+With `objects` set (EnvOptions: "ycb", names, or both, e.g. "ycb,paper_cylinder"), each reset draws one item
+uniformly and, for items that have a front (boxes, bottles, the mug, the banana), a yaw uniform in [0, 2 pi)
+about the vertical relative to the hand's approach; items without one rest unturned, as the paper's cylinder
+does. The paper's cylinder stays the default object (objects="") and its world is untouched; `paper_cylinder`
+is the same cylinder as an item (the same episodes to 1e-6), so a mix of items can hold it. Needs no task:
+only the model.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ FRICTION: dict[str, float] = {
     "ceramic": 0.6,  # a glazed mug
     "fruit": 0.7,  # skin (the YCB fruit are plastic replicas with a textured skin)
     "felt": 0.9,  # a tennis ball's cover
+    "scene": 1.0,  # the paper's cylinder: MuJoCo's default coefficient, as the scene gives its object
 }
 """Sliding friction coefficient of each surface material, against the hand's fingertips and the table."""
 
@@ -108,9 +111,15 @@ CATALOGUE: dict[str, CatalogueItem] = {
         CatalogueItem("mug", "025 mug", "mug", (0.080, 0.082), 0.118, "ceramic"),
         CatalogueItem("tennis_ball", "056 tennis ball", "sphere", (0.0647,), 0.058, "felt"),
         CatalogueItem("racquetball", "057 racquetball", "sphere", (0.0553,), 0.041, "plastic"),
+        # The paper's object (scene.xml: radius 2.5 cm, height 25 cm, 1000 kg/m^3), not a YCB item.
+        CatalogueItem("paper_cylinder", "- (the paper's cylinder)", "cylinder", (0.050, 0.250),
+                      1000 * math.pi * 0.025**2 * 0.250, "scene"),
     )
 }
-"""Every modelled item, by name; `objects="ycb"` draws from all of them."""
+"""Every modelled item, by name."""
+
+YCB_ITEMS: tuple[str, ...] = tuple(name for name in CATALOGUE if name != "paper_cylinder")
+"""The items of the YCB set; `objects="ycb"` draws from them."""
 
 
 def check_item(item: CatalogueItem) -> None:
@@ -124,21 +133,21 @@ def check_item(item: CatalogueItem) -> None:
 
 
 def parse_objects(text: str) -> tuple[str, ...]:
-    """The item names of an `objects` option: "" (none: the paper's cylinder), "ycb" (all), or names joined by
-    commas; ValueError naming the problem and the choices."""
+    """The item names of an `objects` option: "" (none: the paper's cylinder as the scene holds it), or names
+    joined by commas, where "ycb" stands for all YCB items (e.g. "ycb,paper_cylinder"); ValueError naming the
+    problem and the choices."""
     if not text:
         return ()
-    if text == "ycb":
-        return tuple(CATALOGUE)
     names = [n.strip() for n in text.split(",")]
     if not any(names):
         raise ValueError(f"objects={text!r} names no object; give ycb or names from: {', '.join(CATALOGUE)}")
     for name in names:
-        if name not in CATALOGUE:
+        if name not in CATALOGUE and name != "ycb":
             raise ValueError(f"unknown object {name!r}; choose ycb or from: {', '.join(CATALOGUE)}")
-    for name in names:
+    expanded = [item for name in names for item in (YCB_ITEMS if name == "ycb" else (name,))]
+    for name in expanded:
         check_item(CATALOGUE[name])
-    return tuple(dict.fromkeys(names))  # (a repeated name counts once)
+    return tuple(dict.fromkeys(expanded))  # (a repeated name counts once)
 
 
 for _item in CATALOGUE.values():

@@ -116,8 +116,9 @@ class EnvOptions:
         5.0, "compliant carry: the most torque the arm applies to correct an error", unit="N m", positive=True
     )
     objects: str = option(
-        "", "objects of daily life: empty (the paper's cylinder), ycb (every item of the catalogue) or names joined "
-        "by commas, e.g. tomato_soup_can,mug (prosthetic-grasp objects lists them); one is drawn at each reset",
+        "", "objects of daily life: empty (the paper's cylinder), ycb (every YCB item of the catalogue) or names "
+        "joined by commas, e.g. tomato_soup_can,mug or ycb,paper_cylinder (prosthetic-grasp objects lists them); "
+        "one is drawn at each reset",
     )  # fmt: skip
     randomization: str = option(
         "", 'domain randomization: empty (off, the paper), a preset (moderate) or JSON {"object_mass": [0.2, 1]}'
