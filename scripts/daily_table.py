@@ -10,7 +10,9 @@ Each JSON is a run's RUN_DIR/objects.json (`prosthetic-grasp evaluate RUN --per-
 run). Columns: the oracle of the expert family (from the `solvable --objects` table: the seeds the object expert
 was chosen on), the paper's expert, the object expert and the reach expert (from the first file that measured
 each: they are the same in every file; a residual policy's file has its base expert),
-then each group's median over its seeds, each seed's rate, and the 95 % Wilson interval of its pooled episodes.
+then each group's median over its seeds, each seed's rate, and the 95 % Wilson interval of its pooled episodes
+("-" where a group was not measured on an item; the summary lines average the items every group has and the
+oracle's table holds).
 With --grid, the files are RUN_DIR/robustness.json (`evaluate --robustness`): per cell, the paper's expert and
 each group's median and seeds, and the cells of levels 1-2 below 90 %.
 """
@@ -50,21 +52,27 @@ def main(oracle_csv: str, groups: list[str]) -> int:
     header = ["object", "oracle", "paper's expert", *list(scripted)[1:]]
     header += [f"{g} (median; seeds; pooled 95 %)" for g in runs]
     print("| " + " | ".join(header) + " |\n|" + "---|" * len(header))
-    medians: dict[str, list[float]] = {g: [] for g in runs}
+    medians: dict[str, dict[str, float]] = {g: {} for g in runs}
     for item in scripted["expert"]:
-        cells = [item, f"{oracle.get(item, float('nan')):.0%}"]
-        cells += [f"{scripted[p][item][0] / scripted[p][item][1]:.0%}" for p in scripted]
+        cells = [item, f"{oracle[item]:.0%}" if item in oracle else "-"]
+        cells += [f"{scripted[p][item][0] / scripted[p][item][1]:.0%}" if item in scripted[p] else "-"
+                  for p in scripted]  # fmt: skip
         for group, seeds in runs.items():
+            if not all(item in s for s in seeds):  # (an item this group's runs were not measured on)
+                cells.append("-")
+                continue
             each = [s[item][0] / s[item][1] for s in seeds]
             low, high = wilson_interval(sum(s[item][0] for s in seeds), sum(s[item][1] for s in seeds))
-            medians[group].append(statistics.median(each))
+            medians[group][item] = statistics.median(each)
             cells.append(f"**{statistics.median(each):.0%}**; {' '.join(f'{e:.0%}' for e in each)}; "
                          f"[{100 * low:.0f}, {100 * high:.0f}]")  # fmt: skip
         print("| " + " | ".join(cells) + " |")
-    targets = [i for i, item in enumerate(scripted["expert"]) if oracle.get(item, 0) >= 0.9]
+    common = [item for item in oracle if all(item in values for values in medians.values())]
+    targets = [item for item in common if oracle[item] >= 0.9]
     for group, values in medians.items():
-        met = sum(values[i] >= 0.9 for i in targets)
-        print(f"{group}: mean of medians {np.mean(values):.1%}; at >= 90 % on {met} of the {len(targets)} items the "
+        met = sum(values[item] >= 0.9 for item in targets)
+        print(f"{group}: mean of medians over the {len(common)} items of the oracle's table "
+              f"{np.mean([values[item] for item in common]):.1%}; at >= 90 % on {met} of the {len(targets)} items the "
               f"oracle grasps at >= 90 %")  # fmt: skip
     return 0
 

@@ -420,3 +420,18 @@ def test_a_diverging_critic_is_reported_once(tmp_path, capsys):
         t._check_q_bound()
     err = capsys.readouterr().err
     assert err.count("warning:") == 1 and "critic is diverging" in err and "2e+03" in err
+
+
+def test_tests_run_fresh_episodes_unless_the_same_are_asked_for(tmp_path, monkeypatch):
+    from prosthetic_grasp.experiments.training import trainer as trainer_module
+
+    seeds = []
+    real = trainer_module.run_episode
+    monkeypatch.setattr(trainer_module, "run_episode",
+                        lambda env, policy, seed: seeds.append(seed) or real(env, policy, seed))  # fmt: skip
+    for same in (False, True):
+        seeds.clear()
+        t = Trainer(make_config(seed=3, **{**TINY, "test_episodes": 2}, test_same_episodes=same), tmp_path / str(same))
+        t.test(), t.test()
+        assert len(set(seeds)) == (2 if same else 4) and seeds[:2] == [seeds[0], seeds[0] + 1]
+    assert not make_config("paper").test_same_episodes

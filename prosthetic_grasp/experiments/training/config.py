@@ -75,6 +75,10 @@ class TrainConfig:
     epoch_frames: int = option(1000, "frames per epoch (paper: 1000)")
     test_every_epochs: int = option(10, "test the policy every this many epochs (paper: 10)")
     test_episodes: int = option(10, "episodes per test, with the policy's mean action (paper: 10)")
+    test_same_episodes: bool = option(
+        False, "every test runs the same episodes (the first test's), so the best checkpoint is chosen on one set; "
+        "off: fresh episodes at each test",
+    )
     checkpoint_every_epochs: int = option(10, "write a checkpoint every this many epochs")
     keep_checkpoints: int = option(3, "how many of the newest checkpoints to keep")
     torch_threads: int = option(1, "PyTorch CPU threads (1 is fastest for these small networks on 2 cores)")
@@ -105,7 +109,7 @@ RETIRED_FIELDS: tuple[str, ...] = ("fused_update",)
 """Fields of older config.json files that no longer exist (0.3: the stacked update, now the one SAC)."""
 
 
-ADDED_FIELDS: dict[str, Any] = {"residual": False}
+ADDED_FIELDS: dict[str, Any] = {"residual": False, "test_same_episodes": False}
 """Fields added after configs were first saved, with the behaviour of the versions before them: a config.json
 without the field gets this value, not the preset's (a preset may have taken the field up since)."""
 

@@ -320,14 +320,15 @@ class Trainer:
 
     # ------------------------------------------------------------------------------------------
     def test(self) -> tuple[float, float]:
-        """Mean return and success rate of the mean action over `test_episodes` fresh episodes."""
+        """Mean return and success rate of the mean action over `test_episodes` episodes no training episode
+        sees (fresh at each test, or the same at every test with `test_same_episodes`)."""
         c = self.config
 
         def mean_action(obs: np.ndarray, info: Mapping[str, Any]) -> np.ndarray:
             action = self.agent.act(self.normalizer(obs), deterministic=True)
             return with_correction(self.expert.act(info), action) if c.residual else action
 
-        seed = c.seed + TEST_SEED_OFFSET + 1000 * self.tests
+        seed = c.seed + TEST_SEED_OFFSET + (0 if c.test_same_episodes else 1000 * self.tests)
         returns, successes = [], []
         for i in range(c.test_episodes):
             try:
