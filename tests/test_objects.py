@@ -152,7 +152,9 @@ def test_the_daily_preset_trains_across_the_catalogue_and_evaluates_per_object(t
     from prosthetic_grasp.experiments.training.config import make_config
 
     config = make_config("daily")
-    assert (config.env.objects, config.expert, config.residual, config.twin_q) == ("ycb", "reach", True, True)
+    assert (config.env.objects, config.expert, config.residual, config.twin_q) == ("ycb,paper_cylinder", "reach",
+                                                                                   True, True)  # fmt: skip
+    assert (config.test_episodes, config.test_same_episodes) == (40, True)
     run = tmp_path / "daily"
     assert main(["train", "--preset", "daily", "--no-progress", "--out", str(run), "--frames", "300",
                  "--learning-starts", "100", "--epoch-frames", "150", "--test-episodes", "1"]) == 0  # fmt: skip

@@ -434,4 +434,4 @@ def test_tests_run_fresh_episodes_unless_the_same_are_asked_for(tmp_path, monkey
         t = Trainer(make_config(seed=3, **{**TINY, "test_episodes": 2}, test_same_episodes=same), tmp_path / str(same))
         t.test(), t.test()
         assert len(set(seeds)) == (2 if same else 4) and seeds[:2] == [seeds[0], seeds[0] + 1]
-    assert not make_config("paper").test_same_episodes
+    assert make_config("daily").test_same_episodes and not make_config("paper").test_same_episodes

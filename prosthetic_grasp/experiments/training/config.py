@@ -147,11 +147,13 @@ docs/benchmarks.md; until 2026-12-17 it had 2 x 256 units, which `--hidden 256` 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
     "fast": FAST,  # beyond the paper
-    # Objects of daily life (docs/results.md, "A generalist"): the fast learner on every YCB item, each reset
-    # drawing one, learning a residual on the `reach` expert (since 2026-12-18; before, it imitated the `object`
-    # expert, which knows the item: `--set residual=false --set expert=object`).
-    # (Trained and measured with 2 x 256 units, the fast preset's size until 2026-12-17.)
-    "daily": {**FAST, "hidden": 256, "objects": "ycb", "expert": "reach", "residual": True, "episodes": 600},
+    # Objects of daily life (docs/results.md, "A generalist"): the fast learner on every YCB item and the paper's
+    # cylinder, each reset drawing one, learning a residual on the `reach` expert (since 2026-12-18; before, it
+    # imitated the `object` expert, which knows the item: `--set residual=false --set expert=object`), its best
+    # checkpoint chosen on the same 40 test episodes at every test (2026-12-18; before: 10 fresh ones, the
+    # `objects=ycb` mix). (Trained and measured with 2 x 256 units, the fast preset's size until 2026-12-17.)
+    "daily": {**FAST, "hidden": 256, "objects": "ycb,paper_cylinder", "expert": "reach", "residual": True,
+              "episodes": 600, "test_episodes": 40, "test_same_episodes": True},
     # Real reaches (docs/differences.md, "The `human` preset"): the recorded reaches of all shipped
     # subjects (narrow them with subjects=...), the expert chosen on recorded reaches, 600 agent episodes.
     "human": dict(transport="human", expert="reach", residual=True, episodes=600),
