@@ -12,8 +12,8 @@ With `objects` set (EnvOptions: "ycb", names, or both, e.g. "ycb,paper_cylinder"
 uniformly and, for items that have a front (boxes, bottles, the mug, the banana), a yaw uniform in [0, 2 pi)
 about the vertical relative to the hand's approach; items without one rest unturned, as the paper's cylinder
 does. The paper's cylinder stays the default object (objects="") and its world is untouched; `paper_cylinder`
-is the same cylinder as an item (the same episodes to 1e-6), so a mix of items can hold it. Needs no task:
-only the model.
+is the same cylinder as an item (its episodes match the paper world's within 2e-6), so a mix can hold it.
+Needs no task: only the model.
 """
 
 from __future__ import annotations
