@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from prosthetic_grasp.env import scene_constants as sc
 from prosthetic_grasp.env.randomization import ObjectDefaults, PlacedObject, solid_volume_and_inertia
 
 HANDLE_GEOM: str = "object_handle"  # the mug's handle: a second geom of the object body, added when a mug can be drawn
@@ -85,6 +86,7 @@ class CatalogueItem:
         return FRICTION[self.material]
 
 
+PAPER_CYLINDER: str = "paper_cylinder"  # the item that is the scene's own object
 MUG_HANDLE_REACH: float = 0.025  # (m) how far the handle stands out of the mug's wall
 MUG_HANDLE_HALF: tuple[float, float, float] = (MUG_HANDLE_REACH / 2, 0.006, 0.03)  # (m) the plate's half-sizes
 
@@ -111,14 +113,15 @@ CATALOGUE: dict[str, CatalogueItem] = {
         CatalogueItem("mug", "025 mug", "mug", (0.080, 0.082), 0.118, "ceramic"),
         CatalogueItem("tennis_ball", "056 tennis ball", "sphere", (0.0647,), 0.058, "felt"),
         CatalogueItem("racquetball", "057 racquetball", "sphere", (0.0553,), 0.041, "plastic"),
-        # The paper's object (scene.xml: radius 2.5 cm, height 25 cm, 1000 kg/m^3), not a YCB item.
-        CatalogueItem("paper_cylinder", "- (the paper's cylinder)", "cylinder", (0.050, 0.250),
-                      1000 * math.pi * 0.025**2 * 0.250, "scene"),
+        # The paper's object (scene.xml), not a YCB item.
+        CatalogueItem(PAPER_CYLINDER, "- (the paper's cylinder)", "cylinder",
+                      (2 * sc.OBJECT_RADIUS, 2 * sc.OBJECT_HALF_HEIGHT), sc.OBJECT_DENSITY * math.pi
+                      * sc.OBJECT_RADIUS**2 * 2 * sc.OBJECT_HALF_HEIGHT, "scene"),  # fmt: skip
     )
 }
 """Every modelled item, by name."""
 
-YCB_ITEMS: tuple[str, ...] = tuple(name for name in CATALOGUE if name != "paper_cylinder")
+YCB_ITEMS: tuple[str, ...] = tuple(name for name in CATALOGUE if name != PAPER_CYLINDER)
 """The items of the YCB set; `objects="ycb"` draws from them."""
 
 

@@ -19,6 +19,7 @@ OBJECT_GEOM: str = "object_geom"
 OBJECT_FREE_JOINT: str = "object_free"
 OBJECT_RADIUS: float = 0.025  # (m)
 OBJECT_HALF_HEIGHT: float = 0.125  # (m) the cylinder is 25 cm tall.
+OBJECT_DENSITY: float = 1000.0  # (kg/m^3) must match the XML's object density (about 0.49 kg).
 OBJECT_REST_HEIGHT: float = OBJECT_HALF_HEIGHT  # (m) z of the centre of mass standing on the table.
 
 PHYSICS_TIMESTEP: float = 0.002  # (s) must match the XML <option timestep>.
