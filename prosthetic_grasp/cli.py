@@ -349,6 +349,10 @@ def _experiment_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--reaches", default=None, metavar="DIR",
                    help="human-loso: a directory of recordings in the shipped format (default: the shipped 512)")
     p.add_argument("--subjects", default=None, help="human-loso: the subjects taking part, e.g. 01,02,03 (default all)")
+    p.add_argument("--checkpoint", default="final",
+                   help="human-loso: the policy tested on the held-out subject, final or best (the checkpoint the "
+                   "fold's tests on its training subjects chose; pair it with --set test_same_episodes=true); each "
+                   "has its own files (held_out_best.csv, loso_best.*)")  # fmt: skip
     p.add_argument("--hand", default=None,
                    help="the hand of every trial: ours (default), authors or a hand.toml (docs/hands.md); "
                    "the authors' hand needs --set expert=open")  # fmt: skip
@@ -390,7 +394,8 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     try:
         report = run_experiment(args.name, args.seeds, base=base, out=args.out and Path(args.out),
                                 workers=args.workers, engine=args.engine, address=args.address,
-                                reuse=[Path(d) for d in args.reuse], report_only=args.report_only)  # fmt: skip
+                                reuse=[Path(d) for d in args.reuse], report_only=args.report_only,
+                                checkpoint=args.checkpoint)  # fmt: skip
     except ExperimentError as exc:
         raise UsageError(str(exc)) from None
     if report.reused:

@@ -83,6 +83,15 @@ def test_loso_on_a_lab_directory_reports_per_subject_and_resumes(lab, tmp_path, 
     before = {p: p.stat().st_mtime_ns for p in out.rglob("held_out.csv")}
     assert main(argv) == 0  # everything is done: nothing is trained or tested again
     assert {p: p.stat().st_mtime_ns for p in out.rglob("held_out.csv")} == before
+    # The same trials' best checkpoints, tested in files of their own; nothing is trained again.
+    policies = {p: p.stat().st_mtime_ns for p in out.rglob("policy.pt")}
+    assert main([*argv, "--checkpoint", "best"]) == 0
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("policy.pt")} == policies
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("held_out.csv")} == before
+    assert len(list(out.rglob("held_out_best.csv"))) == 2
+    best = json.loads((out / "loso_best.json").read_text())
+    assert best["checkpoint"] == "best" and best["complete"] and summary["checkpoint"] == "final"
+    assert (out / "loso_best.md").exists() and (out / "loso_best.png").stat().st_size > 0
 
 
 def test_loso_refuses_bad_requests_in_one_line(lab, tmp_path, capsys):
@@ -92,12 +101,15 @@ def test_loso_refuses_bad_requests_in_one_line(lab, tmp_path, capsys):
                          (["--reaches", str(lab), "--subjects", "01"], "at least 2 subjects"),
                          (["--reaches", str(empty)], str(empty)),
                          (["--subjects", "01,09"], "unknown subject 09"),
-                         (["--set", "transport=min_jerk"], "drop transport=min_jerk")):  # fmt: skip
+                         (["--set", "transport=min_jerk"], "drop transport=min_jerk"),
+                         (["--checkpoint", "newest"], "unknown checkpoint 'newest'")):  # fmt: skip
         assert main(["experiment", "human-loso", "--out", str(tmp_path / "x"), *argv]) == 2
         err = capsys.readouterr().err.strip()
         assert needle in err and len(err.splitlines()) == 1, err
     assert main(["experiment", "fig4a", "--reaches", str(lab), "--out", str(tmp_path / "y")]) == 2
     assert "--reaches is for human-loso" in capsys.readouterr().err
+    assert main(["experiment", "fig4a", "--checkpoint", "best", "--out", str(tmp_path / "y")]) == 2
+    assert "it is for human-loso" in capsys.readouterr().err
     assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
 
 

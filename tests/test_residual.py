@@ -59,6 +59,40 @@ def test_residual_collection_stores_corrections_and_executes_the_expert_plus_the
     assert t.expert_buffer.size == before + 1 and not t.expert_buffer.action[before].any()
 
 
+def test_a_demonstrator_fills_d_prime_with_the_corrections_that_make_the_expert_act_as_it_does(tmp_path):
+    config = make_config(seed=3, **SMALL, residual=True, expert="reach", demonstrator="object", objects="plum")
+    t = Trainer(config, tmp_path / "run")
+    executed, infos = [], []
+    step = t.expert_stream.env.step
+
+    def spy(action):
+        infos.append(dict(t.expert_stream.info))
+        executed.append(np.array(action))
+        return step(action)
+
+    t.expert_stream.env.step = spy
+    for _ in range(60):
+        t._collect(agent=False)
+    reach, teacher = make_expert("reach"), make_expert("object")
+    for i, info in enumerate(infos):
+        correction = np.clip(teacher.act(info) - reach.act(info), -1, 1)
+        np.testing.assert_allclose(t.expert_buffer.action[i], correction, atol=1e-6)
+        np.testing.assert_allclose(executed[i], with_correction(reach.act(info), correction), atol=1e-6)
+    assert np.abs(t.expert_buffer.action[: len(infos)]).max() > 0.1  # the plum's member is not the reach rule
+    # The policy corrects the expert it was trained with, not its demonstrator.
+    assert t.expert is not t.demonstrator and t.config.expert == "reach"
+
+
+def test_a_demonstrator_needs_residual_and_a_known_expert():
+    with pytest.raises(ConfigError, match="set residual=true"):
+        make_config(expert="reach", demonstrator="object")
+    with pytest.raises(ConfigError, match="demonstrator='teacher' is not allowed"):
+        make_config(residual=True, demonstrator="teacher")
+    old = make_config(residual=True, expert="reach").as_dict()
+    del old["demonstrator"]
+    assert TrainConfig.from_dict(old).demonstrator == ""
+
+
 def test_a_residual_policy_of_zero_corrections_is_its_expert():
     config = make_config(residual=True, expert="reach")
     env = make_env(config)

@@ -95,6 +95,7 @@ def run_experiment(
     reuse: Sequence[Path] = (),
     report_only: bool = False,
     progress: bool = True,
+    checkpoint: str = "final",
 ) -> ExperimentReport:
     """Run (or resume) experiment `name` over `seeds` seeds in `out` (default runs/<name>).
 
@@ -103,6 +104,8 @@ def run_experiment(
         workers: trials at once (default: this machine's cores, half of them with collector=process).
         reuse: other sweep directories whose finished trials of the same config are taken instead of retrained.
         report_only: train nothing; write the results of the trials finished so far.
+        checkpoint: human-loso: test each trial's final policy or its best checkpoint on the held-out subject
+            (both can be asked of the same trials; each has its own files).
     Raises:
         ExperimentError: before anything is trained or written.
     """
@@ -124,11 +127,14 @@ def run_experiment(
         base = spec_base = {**human_loso.DEFAULT_BASE, **base}
         try:
             study = human_loso.study_options(base)
-            trials = human_loso.make_trials(human_loso.study_subjects(study), seeds)
+            trials = human_loso.make_trials(human_loso.study_subjects(study), seeds, checkpoint)
         except human_loso.LosoError as exc:
             raise ExperimentError(str(exc)) from None
         base = {k: v for k, v in base.items() if k != "subjects"}  # each fold sets its own
     else:
+        if checkpoint != "final":
+            raise ExperimentError(f"--checkpoint {checkpoint} chooses the policy of the held-out test: it is for "
+                                  "human-loso; a figure plots every test of its trials")  # fmt: skip
         trials = sweeps.make_trials(name, seeds)
     _check_request(name, trials, base, out, sources, report_only)
     try:

@@ -1,6 +1,7 @@
 """Leave one subject out on recorded reaches (`prosthetic-grasp experiment human-loso`).
 
-One fold per subject: train on the other subjects' reaches, then test the final policy once on every reach of
+One fold per subject: train on the other subjects' reaches, then test the final policy (or, with
+`--checkpoint best`, the checkpoint the fold's own tests on its training subjects chose) once on every reach of
 the held-out subject. The test of reach i (i counted over all the study's reaches) uses the grasp point of seed
 GRASP_POINT_SEED + i, the one at which the expert family is tried on that reach (`OUT/oracle/<subject>.csv`),
 so the learned policy, the fixed expert (the family member that filled D') and the oracle (the best member)
@@ -32,7 +33,7 @@ from prosthetic_grasp.experiments.studies.solvability import (
     read_table,
 )
 from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
-from prosthetic_grasp.experiments.studies.sweeps import HELD_OUT_FILE, Trial, trial_config, trial_dir
+from prosthetic_grasp.experiments.studies.sweeps import TEST_CHECKPOINTS, Trial, held_out_file, trial_config, trial_dir
 from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS
 
 NAME = "human-loso"
@@ -69,13 +70,17 @@ def study_subjects(options: EnvOptions) -> list[str]:
     return subjects
 
 
-def make_trials(subjects: Sequence[str], seeds: int) -> list[Trial]:
-    """One trial per held-out subject and seed, seed by seed."""
+def make_trials(subjects: Sequence[str], seeds: int, checkpoint: str = "final") -> list[Trial]:
+    """One trial per held-out subject and seed, seed by seed, each tested on its subject with `checkpoint`."""
+    if checkpoint not in TEST_CHECKPOINTS:
+        raise LosoError(f"unknown checkpoint {checkpoint!r} for the held-out test; choose "
+                        f"{' or '.join(TEST_CHECKPOINTS)}")  # fmt: skip
     return [
-        Trial(f"holdout-{held}", (("subjects", ",".join(s for s in subjects if s != held)),), seed, test_subjects=held)
+        Trial(f"holdout-{held}", (("subjects", ",".join(s for s in subjects if s != held)),), seed, test_subjects=held,
+              test_checkpoint=checkpoint)
         for seed in range(seeds)
         for held in subjects
-    ]
+    ]  # fmt: skip
 
 
 def _reach_seeds(options: EnvOptions) -> dict[str, int]:
@@ -84,12 +89,14 @@ def _reach_seeds(options: EnvOptions) -> dict[str, int]:
 
 
 def test_held_out(run_dir: Path, trial: Trial, base: dict[str, Any]) -> float:
-    """Run the trial's final policy once on each held-out reach; writes HELD_OUT_FILE, returns the success rate."""
+    """Run the trial's final (or best) policy once on each held-out reach; writes its `held_out_file`, returns the
+    success rate."""
     from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
 
     config = trial_config(trial, base)
-    rows = held_out_episodes(load_run_policy(run_dir, "final"), config.env, trial.test_subjects, trial.seed)
-    atomic_write_csv(run_dir / HELD_OUT_FILE, rows, HELD_OUT_FIELDS)
+    policy = load_run_policy(run_dir, trial.test_checkpoint)
+    rows = held_out_episodes(policy, config.env, trial.test_subjects, trial.seed)
+    atomic_write_csv(run_dir / held_out_file(trial), rows, HELD_OUT_FIELDS)
     return float(np.mean([r["success"] for r in rows]))
 
 
@@ -160,7 +167,7 @@ def loso_summary(out: Path, trials: Sequence[Trial], base: dict[str, Any]) -> di
         oracle |= {r["reach"]: r for r in read_table(path)}
     tests: dict[str, list[dict[str, Any]]] = {}
     for t in trials:
-        path = trial_dir(out, t) / HELD_OUT_FILE
+        path = trial_dir(out, t) / held_out_file(t)
         if path.exists():
             with open(path, newline="") as f:
                 tests.setdefault(t.test_subjects, []).extend(csv.DictReader(f))
@@ -191,8 +198,9 @@ def loso_summary(out: Path, trials: Sequence[Trial], base: dict[str, Any]) -> di
     columns = ("learned", "learned_solvable", "expert", "expert_solvable", "paper_expert", "oracle")
     tested = [e for e in subjects.values() if e["learned"]["n"] and "oracle" in e]  # folds with every column
     mean = {c: float(np.mean(v)) for c in columns if (v := [e[c]["rate"] for e in tested if e[c]["rate"] is not None])}
-    return {"expert": expert, "expert_member": FAMILY[member], "subjects": subjects, "mean_over_subjects": mean,
-            "folds_in_mean": len(tested), "complete": len(tested) == len(subjects)}  # fmt: skip
+    return {"expert": expert, "expert_member": FAMILY[member], "checkpoint": trials[0].test_checkpoint,
+            "subjects": subjects, "mean_over_subjects": mean, "folds_in_mean": len(tested),
+            "complete": len(tested) == len(subjects)}  # fmt: skip
 
 
 def _cell(rate: dict[str, Any] | None) -> str:
@@ -255,14 +263,17 @@ def figure_png(summary: dict[str, Any], path: Path) -> None:
     ax.set_ylabel("success on the held-out subject's reaches (%)")
     ax.set_ylim(0, 105)
     ax.axhline(85, color="grey", ls=":", lw=1, label="85 %")
-    ax.set_title("Leave one subject out: trained on the others, tested once per reach (95 % Wilson)", fontsize=9)
+    policy = "best checkpoint" if summary.get("checkpoint") == "best" else "final policy"
+    ax.set_title(f"Leave one subject out: trained on the others, {policy} tested once per reach (95 % Wilson)",
+                 fontsize=9)  # fmt: skip
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=len(bars) + 1)
     save_figure(fig, path)
 
 
 def write_report(out: Path, summary: dict[str, Any]) -> list[Path]:
-    """loso.json, loso.md and loso.png of a `loso_summary`."""
-    files = [out / "loso.json", out / "loso.md", out / "loso.png"]
+    """loso.json, loso.md and loso.png of a `loso_summary` (loso_best.* for the best checkpoints)."""
+    stem = "loso" if summary.get("checkpoint", "final") == "final" else f"loso_{summary['checkpoint']}"
+    files = [out / f"{stem}.json", out / f"{stem}.md", out / f"{stem}.png"]
     atomic_write_text(files[0], json.dumps(summary, indent=1))
     atomic_write_text(files[1], markdown_table(summary))
     figure_png(summary, files[2])

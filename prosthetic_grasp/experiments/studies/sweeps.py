@@ -35,7 +35,11 @@ EXPERIMENTS: dict[str, list[tuple[str, dict[str, Any]]]] = {
 """Settings of each figure: a label and the config overrides that make it."""
 
 HELD_OUT_FILE = "held_out.csv"
-"""In a trial with held-out subjects: one row per held-out reach, how its final policy did there."""
+"""In a trial with held-out subjects: one row per held-out reach, how its final policy did there
+(`held_out_file`: `held_out_best.csv` for its best checkpoint)."""
+
+TEST_CHECKPOINTS: tuple[str, ...] = ("final", "best")
+"""Which policy of a trial the held-out test runs: the last, or the one its own tests chose (best_policy.pt)."""
 
 RESULT_FIELDS = ("setting", "seed", "epoch", "agent_episodes", "frames", "test_return", "test_success")
 
@@ -48,6 +52,7 @@ class Trial:
     overrides: tuple[tuple[str, Any], ...]
     seed: int
     test_subjects: str = ""
+    test_checkpoint: str = "final"  # with test_subjects: the policy tested on them (TEST_CHECKPOINTS)
 
     @property
     def name(self) -> str:
@@ -77,10 +82,15 @@ def is_trained(out: Path, trial: Trial) -> bool:
     return (trial_dir(out, trial) / "policy.pt").exists()
 
 
+def held_out_file(trial: Trial) -> str:
+    """The file of a trial's held-out test: HELD_OUT_FILE for its final policy, held_out_<checkpoint>.csv else."""
+    return HELD_OUT_FILE if trial.test_checkpoint == "final" else f"held_out_{trial.test_checkpoint}.csv"
+
+
 def is_finished(out: Path, trial: Trial) -> bool:
     """Trained and, where the trial has a held-out test, tested."""
     done = is_trained(out, trial)
-    return done and (not trial.test_subjects or (trial_dir(out, trial) / HELD_OUT_FILE).exists())
+    return done and (not trial.test_subjects or (trial_dir(out, trial) / held_out_file(trial)).exists())
 
 
 IMPLEMENTATION_FIELDS = ("torch_threads",)

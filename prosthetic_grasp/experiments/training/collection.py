@@ -75,17 +75,21 @@ class Collector:
     """The agent's stream (led by the expert for an expert-state start) and the expert's stream.
 
     With `residual`, the agent's action is a correction added to the expert's command (what the environment
-    executes), and the expert's own steps go into D' as corrections of zero.
+    executes), and the expert's own steps go into D' as corrections of zero; with a `demonstrator` too, the
+    demonstrator acts in the expert's place and D' holds the corrections that turn the expert's command into
+    the demonstrator's (clipped to [-1, 1]; the command executed is the expert's plus that correction).
     """
 
     def __init__(
         self, agent_stream: Stream, expert_stream: Stream, expert: Callable[..., np.ndarray],
         act: Callable[[np.ndarray], np.ndarray], draw_expert_lead: Callable[[], float], sink: Sink,
-        residual: bool = False,
+        residual: bool = False, demonstrator: Callable[..., np.ndarray] | None = None,
     ) -> None:  # fmt: skip
+        if demonstrator is not None and not residual:
+            raise ValueError("a demonstrator beside the expert needs residual (without it, it is the expert)")
         self.agent_stream, self.expert_stream = agent_stream, expert_stream
         self.expert, self.act, self.draw_expert_lead, self.sink = expert, act, draw_expert_lead, sink
-        self.residual = residual
+        self.residual, self.demonstrator = residual, demonstrator
 
     def collect(self, agent: bool) -> None:
         """One step of the agent's stream (after the expert's lead of an expert-state start) or the expert's."""
@@ -101,8 +105,13 @@ class Collector:
             self._expert_step(stream)
 
     def _expert_step(self, stream: Stream) -> None:
-        """A step of the expert into D' (its command, or a correction of zero when the agent is residual)."""
+        """A step of the expert into D' (its command, or a correction of zero when the agent is residual), or
+        of the demonstrator (as a correction of the expert's command)."""
         command = self.expert(stream.obs, stream.info)
+        if self.demonstrator is not None:
+            correction = np.clip(self.demonstrator(stream.obs, stream.info) - command, -1.0, 1.0).astype(np.float32)
+            self._step(stream, True, with_correction(command, correction), correction)
+            return
         self._step(stream, True, command, np.zeros_like(command) if self.residual else command)
 
     def _step(self, stream: Stream, into_expert: bool, command: np.ndarray, action: np.ndarray) -> None:
@@ -184,10 +193,13 @@ def _actor_main(conn: Any, start: ActorStart, weights: torch.Tensor) -> None:
         starts_rng = np.random.default_rng()
         starts_rng.bit_generator.state = start.starts_rng
         expert = make_expert(c.expert, n_actions=n_act)
+        demonstrator = make_expert(c.demonstrator, n_actions=n_act) if c.demonstrator else None
+        lead_distance = (demonstrator or expert).critical_distance
         recorder = _Recorder(normalizer)
         collector = Collector(
             agent_stream, expert_stream, expert, lambda obs: policy_action(policy, normalizer(obs), generator),
-            lambda: draw_expert_lead(c.expert_starts, expert.critical_distance, starts_rng), recorder, c.residual,
+            lambda: draw_expert_lead(c.expert_starts, lead_distance, starts_rng), recorder, c.residual,
+            demonstrator,
         )  # fmt: skip
         while True:
             try:

@@ -65,6 +65,11 @@ class TrainConfig:
         False, "the policy learns a correction added to the expert's command (residual learning on the scripted "
         "expert, clipped to [-1, 1]); D' holds corrections of zero; a zero policy is the expert itself",
     )
+    demonstrator: str = option(
+        "", "with residual: the scripted expert that acts in D' and leads expert-state starts, its steps stored as "
+        "the corrections that turn the expert's command into its own (e.g. object, which knows the item, for a "
+        "policy that acts without knowing it); empty: the expert itself",
+    )
     bf16: bool = option(False, "bfloat16 matrix products in the hidden layers (needs a CPU with AVX512-BF16 or AMX)")
     hidden: int = option(256, "units per hidden layer")
     layers: int = option(2, "hidden layers per network")
@@ -109,7 +114,7 @@ RETIRED_FIELDS: tuple[str, ...] = ("fused_update",)
 """Fields of older config.json files that no longer exist (0.3: the stacked update, now the one SAC)."""
 
 
-ADDED_FIELDS: dict[str, Any] = {"residual": False, "test_same_episodes": False}
+ADDED_FIELDS: dict[str, Any] = {"residual": False, "test_same_episodes": False, "demonstrator": ""}
 """Fields added after configs were first saved, with the behaviour of the versions before them: a config.json
 without the field gets this value, not the preset's (a preset may have taken the field up since)."""
 
@@ -222,6 +227,11 @@ def validate(c: TrainConfig) -> None:
         raise bad("preset", f"choose one of {', '.join(PRESETS)}")
     if c.expert not in EXPERTS:
         raise bad("expert", f"choose one of {', '.join(EXPERTS)}")
+    if c.demonstrator and c.demonstrator not in EXPERTS:
+        raise bad("demonstrator", f"choose one of {', '.join(EXPERTS)}, or leave it empty (the expert itself)")
+    if c.demonstrator and not c.residual:
+        raise ConfigError(f"demonstrator={c.demonstrator!r} acts beside the expert a residual policy corrects: set "
+                          f"residual=true, or expert={c.demonstrator!r} without it")  # fmt: skip
     if c.env.obs_set in PIXEL_OBS_SETS:
         raise ConfigError(f"obs_set={c.env.obs_set} (the palm camera) is learned by distillation: train a state "
                           "policy (O0-O5), then 'prosthetic-grasp distill RUN_DIR --out DIR'")  # fmt: skip

@@ -128,6 +128,9 @@ class Trainer:
         n_obs, n_act = agent_env.observation_space.shape[0], agent_env.action_space.shape[0]
         self.agent = SAC(n_obs, n_act, sac_settings(c), seed=c.seed)
         self.expert = make_expert(c.expert, n_actions=n_act)
+        # The expert that acts in D' (and leads expert-state starts): the expert itself, or a `demonstrator`
+        # whose steps D' holds as corrections of the expert's command.
+        self.demonstrator = make_expert(c.demonstrator, n_actions=n_act) if c.demonstrator else None
         self.rollout_buffer = ReplayBuffer(c.buffer_size, n_obs, n_act)
         self.expert_buffer = ReplayBuffer(c.buffer_size, n_obs, n_act)
         self.normalizer = ObservationNormalizer(n_obs, enabled=c.normalize_obs)
@@ -139,7 +142,7 @@ class Trainer:
         expert_stream = Stream(expert_env, obs, info)
         self.collector = Collector(
             agent_stream, expert_stream, self.expert, self._policy_action, self._draw_expert_lead, sink=self,
-            residual=c.residual,
+            residual=c.residual, demonstrator=self.demonstrator,
         )
         self.normalizer.update(agent_stream.obs)
         self.normalizer.update(expert_stream.obs)
@@ -187,7 +190,8 @@ class Trainer:
         return self.agent.act(self.normalizer(obs))
 
     def _draw_expert_lead(self) -> float:
-        return draw_expert_lead(self.config.expert_starts, self.expert.critical_distance, self.starts_rng)
+        lead_distance = (self.demonstrator or self.expert).critical_distance
+        return draw_expert_lead(self.config.expert_starts, lead_distance, self.starts_rng)
 
     @property
     def agent_stream(self) -> Stream:
