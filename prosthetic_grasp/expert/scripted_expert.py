@@ -97,7 +97,10 @@ OBJECT_MEMBERS: dict[str, dict[str, float]] = {
 }
 """For each YCB item (env/objects.py), the expert-family member (experiments/studies/solvability.py) that lifted it
 most often in `prosthetic-grasp solvable --objects ycb --episodes 30` (seeds 70,000,000-70,000,029,
-docs/data/objects/solvable_objects.csv), ties going to the member best over all items (`_FIRM`, 63 %)."""
+docs/data/objects/solvable_objects.csv), ties going to the member best over all items (`_FIRM`, 63 %). Measured
+when round items were turned to the approach's yaw; on the table rebuilt for them unturned
+(docs/data/objects/solvable_round_unturned.csv) each member is still the best on its item (the master chef can's
+14 ties all members at 0 %)."""
 
 
 class ObjectExpert:
