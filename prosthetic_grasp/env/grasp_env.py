@@ -377,8 +377,6 @@ class ProstheticGraspEnv(gym.Env):
         self._sensed = deque(maxlen=(world["obs_delay"] or 0) + 1) if noisy else None
         obs, info = self._observe(d.qpos[self._obj_qadr + 2] - self._rest_height)
         info["world"] = {k: v for k, v in world.items() if v is not None}
-        if self.current_reach is not None:
-            info["reach"] = self.current_reach.name
         return obs, info
 
     def _apply_world(self, world: dict[str, Any]) -> PlacedObject:
@@ -551,7 +549,7 @@ class ProstheticGraspEnv(gym.Env):
         closure = self.closure()
         vector = self.sensed(closure) if self.pixels else self._state_vector(self._layout, r_rel, distance, closure)
         lifted = lift >= self.options.lift_threshold
-        info = {
+        info: dict[str, Any] = {
             "object_height": float(lift),
             "closure": closure,
             "distance": distance,
@@ -563,6 +561,8 @@ class ProstheticGraspEnv(gym.Env):
         }
         if self._catalogue:  # which item of daily life this episode carries (what a demonstrator may read)
             info["object"] = self.world["object"]
+        if self.current_reach is not None:  # which recording carries the hand (likewise)
+            info["reach"] = self.current_reach.name
         if self._sensed is not None:
             vector = self._sense(vector, info, self._sensed)
         if self.palm_camera is None:

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import csv
+import itertools
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -79,6 +82,21 @@ class ScriptedExpert:
         return self.act(info)
 
 
+FAMILY_GRID: dict[str, tuple[float, ...]] = {
+    "gain": (2.0, 4.0),  # K: command per unit of closure error
+    "h_open": (0.2, 0.0),  # closure held while approaching (0: fully open)
+    "h_closed": (0.8, 1.0),  # closure target once closing
+    "critical_distance": (0.15, 0.3, 0.5),  # d_c: close once the normalized distance is below it
+    "close_distance": (0.075, 0.12),  # also close once the palm centre is this near the object axis (m)
+}
+"""The parameterized expert family of the solvability studies (experiments/studies/solvability.py): its
+parameters and values; member 0 is the paper's expert (the first value of each)."""
+
+FAMILY: tuple[dict[str, float], ...] = tuple(
+    dict(zip(FAMILY_GRID, v)) for v in itertools.product(*FAMILY_GRID.values())
+)
+"""Every combination: 48 members."""
+
 _SOFT = {"gain": 2.0, "h_open": 0.0, "h_closed": 1.0, "critical_distance": 0.15}  # open, close fully, gently
 _FIRM = {"gain": 4.0, "h_open": 0.0, "h_closed": 1.0, "critical_distance": 0.15, "close_distance": 0.12}
 OBJECT_MEMBERS: dict[str, dict[str, float]] = {
@@ -134,14 +152,67 @@ class ObjectExpert:
         return self.act(info)
 
 
-EXPERTS: tuple[str, ...] = (*EXPERT_PRESETS, "object")
+ORACLE_TABLE = Path(__file__).parent / "data" / "solvable_reaches.csv"
+"""The expert family on each shipped recording (`prosthetic-grasp solvable`, rigid carry, time stretch 2.5; a copy
+of docs/data/human-reaches/solvable_reaches.csv): one 0/1 per member of FAMILY."""
+
+
+class ReachOracleExpert:
+    """The expert `"oracle"`: on a shipped recording (`info["reach"]`), a family member that grasped it in
+    `ORACLE_TABLE` (the `reach` expert where it did, else the succeeding member that differs from it in the
+    fewest parameters, then the first in FAMILY); on any other reach, or one no member grasped, the `reach` expert.
+
+    It knows which recording carries the hand and how it ends, which a prosthesis does not: a demonstrator
+    (`--demonstrator oracle`), not a controller. Each reach's member is chosen from that reach's row alone.
+    """
+
+    def __init__(self, n_actions: int = 1, table: Path = ORACLE_TABLE) -> None:
+        family = FAMILY
+        base = {**{k: getattr(ScriptedExpert(), k) for k in family[0]}, **EXPERT_PRESETS["reach"]}
+        self.default = ScriptedExpert(**base, n_actions=n_actions)
+        with open(table, newline="") as f:
+            rows = list(csv.DictReader(f))
+
+        def distance(m: int) -> tuple[int, int]:
+            return sum(family[m][k] != base[k] for k in base), m
+
+        self.members: dict[str, ScriptedExpert] = {}
+        for row in rows:
+            succeeding = [m for m, bit in enumerate(row["successes"]) if bit == "1"]
+            if succeeding:
+                self.members[row["reach"]] = ScriptedExpert(**family[min(succeeding, key=distance)],
+                                                            n_actions=n_actions)  # fmt: skip
+
+    @property
+    def critical_distance(self) -> float:
+        """The largest d_c of its members: below it, every member may be closing."""
+        return max(e.critical_distance for e in (self.default, *self.members.values()))
+
+    def expert_for(self, info: Mapping[str, Any]) -> ScriptedExpert:
+        """The member that acts on the episode of `info`."""
+        return self.members.get(info.get("reach", ""), self.default)
+
+    def is_closing(self, info: Mapping[str, Any]) -> bool:
+        return self.expert_for(info).is_closing(info)
+
+    def act(self, info: Mapping[str, Any]) -> np.ndarray:
+        return self.expert_for(info).act(info)
+
+    def __call__(self, obs: np.ndarray, info: Mapping[str, Any]) -> np.ndarray:
+        return self.act(info)
+
+
+EXPERTS: tuple[str, ...] = (*EXPERT_PRESETS, "object", "oracle")
 """The names `make_expert` (and the training option `expert`) accept."""
 
 
-def make_expert(name: str, n_actions: int = 1) -> ScriptedExpert | ObjectExpert:
-    """The expert named `name`: a preset of `ScriptedExpert`, or `"object"`, the member chosen per item."""
+def make_expert(name: str, n_actions: int = 1) -> ScriptedExpert | ObjectExpert | ReachOracleExpert:
+    """The expert named `name`: a preset of `ScriptedExpert`, `"object"`, the member chosen per item, or `"oracle"`,
+    the member chosen per shipped recording."""
     if name == "object":
         return ObjectExpert(n_actions=n_actions)
+    if name == "oracle":
+        return ReachOracleExpert(n_actions=n_actions)
     if name not in EXPERT_PRESETS:
         raise ValueError(f"unknown expert {name!r}; choose one of {', '.join(EXPERTS)}")
     return ScriptedExpert.preset(name, n_actions=n_actions)

@@ -10,7 +10,6 @@ this closing behaviour on these reaches. `prosthetic-grasp solvable` writes the 
 from __future__ import annotations
 
 import csv
-import itertools
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -24,20 +23,7 @@ from prosthetic_grasp.experiments.atomic_files import atomic_write_csv
 from prosthetic_grasp.experiments.rollout import run_episode
 from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
 from prosthetic_grasp.expert import ScriptedExpert
-
-FAMILY_GRID: dict[str, tuple[float, ...]] = {
-    "gain": (2.0, 4.0),  # K: command per unit of closure error
-    "h_open": (0.2, 0.0),  # closure held while approaching (0: fully open)
-    "h_closed": (0.8, 1.0),  # closure target once closing
-    "critical_distance": (0.15, 0.3, 0.5),  # d_c: close once the normalized distance is below it
-    "close_distance": (0.075, 0.12),  # also close once the palm centre is this near the object axis (m)
-}
-"""The family's parameters and values; member 0 is the paper's expert (the first value of each)."""
-
-FAMILY: tuple[dict[str, float], ...] = tuple(
-    dict(zip(FAMILY_GRID, v)) for v in itertools.product(*FAMILY_GRID.values())
-)
-"""Every combination: 48 members."""
+from prosthetic_grasp.expert.scripted_expert import FAMILY
 
 GRASP_POINT_SEED = 70_000_000
 """Reach i of a table is tried at the grasp point of seed GRASP_POINT_SEED + i."""

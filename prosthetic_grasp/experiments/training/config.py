@@ -31,7 +31,8 @@ class TrainConfig:
     expert: str = option(
         "paper",
         "the scripted expert that fills D': paper (eq. 5 as published), reach (chosen on recorded reaches), open "
-        "(fully open while approaching) or object (the member of the expert family best on each item of --objects)",
+        "(fully open while approaching), object (the member of the expert family best on each item of --objects) or "
+        "oracle (a member that grasped each shipped recording)",
     )
     expert_dataset: str = option(
         "", "fill the expert buffer from this Minari dataset ('prosthetic-grasp demos') instead of live expert steps"
@@ -67,8 +68,8 @@ class TrainConfig:
     )
     demonstrator: str = option(
         "", "with residual: the scripted expert that acts in D' and leads expert-state starts, its steps stored as "
-        "the corrections that turn the expert's command into its own (e.g. object, which knows the item, for a "
-        "policy that acts without knowing it); empty: the expert itself",
+        "the corrections that turn the expert's command into its own (e.g. object or oracle, which know the item "
+        "or the recording, for a policy that acts without knowing them); empty: the expert itself",
     )
     bf16: bool = option(False, "bfloat16 matrix products in the hidden layers (needs a CPU with AVX512-BF16 or AMX)")
     hidden: int = option(256, "units per hidden layer")

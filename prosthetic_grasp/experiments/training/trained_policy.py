@@ -90,8 +90,8 @@ def residual_metadata(policy: TrainedPolicy) -> dict[str, Any]:
     expert = policy.expert
     if not isinstance(expert, ScriptedExpert):
         raise ValueError(f"this policy corrects the expert {policy.config.get('expert')!r}, which reads which item "
-                         "it carries (a controller cannot): a deployable residual policy trains with --expert "
-                         "paper, reach or open")  # fmt: skip
+                         "or recording it carries (a controller cannot): a deployable residual policy trains with "
+                         "--expert paper, reach or open")  # fmt: skip
     env = policy.env_options
     hand = load_hand(env.hand)
     starts = {element: start for element, start, _ in obs_set_layout(env.obs_set, hand.n_joints)}
