@@ -32,7 +32,8 @@ class AlwaysClosePolicy:
 def scripted_policy(name: str, n_actions: int, seed: int = 0) -> Callable[[np.ndarray, Mapping[str, Any]], np.ndarray]:
     """A scripted policy by name (`SCRIPTED_POLICIES`): expert (the paper's), reach-expert (the expert preset
     chosen on recorded reaches), open-expert (the paper's, fingers fully open on the approach: the authors'
-    hand), object-expert (per item of --objects, the family member best on it), random (seeded) or close."""
+    hand), object-expert (per item of --objects, the family member best on it), oracle-expert (per shipped
+    recording, a family member that grasped it), random (seeded) or close."""
     from prosthetic_grasp.expert.scripted_expert import make_expert
 
     if name not in SCRIPTED_POLICIES:
@@ -44,5 +45,7 @@ def scripted_policy(name: str, n_actions: int, seed: int = 0) -> Callable[[np.nd
     return RandomPolicy(n_actions=n_actions, seed=seed) if name == "random" else AlwaysClosePolicy(n_actions=n_actions)
 
 
-SCRIPTED_POLICIES: tuple[str, ...] = ("expert", "reach-expert", "open-expert", "object-expert", "random", "close")
+SCRIPTED_POLICIES: tuple[str, ...] = (
+    "expert", "reach-expert", "open-expert", "object-expert", "oracle-expert", "random", "close",
+)  # fmt: skip
 """The names `scripted_policy` (and `prosthetic-grasp rollout --policy`) accept."""
