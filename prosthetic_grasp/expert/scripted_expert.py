@@ -121,17 +121,14 @@ when round items were turned to the approach's yaw; on the table rebuilt for the
 14 ties all members at 0 %)."""
 
 
-class ObjectExpert:
-    """The expert `"object"`: for the item being carried (`info["object"]`), the family member best on it
-    (`OBJECT_MEMBERS`); on the paper's cylinder (no `"object"` in info), the paper's expert.
+class MemberPerEpisode:
+    """A family member chosen per episode by what `info[key]` names (`members`), else `default`: a demonstrator
+    that knows what a prosthesis does not (the item, the recording), for training, not a controller."""
 
-    It knows which item it holds, which a prosthesis does not: a demonstrator for training, not a controller.
-    """
+    key: str = ""
 
-    def __init__(self, n_actions: int = 1) -> None:
-        self.n_actions = n_actions
-        self.default = ScriptedExpert(n_actions=n_actions)
-        self.members = {name: ScriptedExpert(**v, n_actions=n_actions) for name, v in OBJECT_MEMBERS.items()}
+    def __init__(self, members: dict[str, ScriptedExpert], default: ScriptedExpert) -> None:
+        self.members, self.default = members, default
 
     @property
     def critical_distance(self) -> float:
@@ -140,7 +137,7 @@ class ObjectExpert:
 
     def expert_for(self, info: Mapping[str, Any]) -> ScriptedExpert:
         """The member that acts on the episode of `info`."""
-        return self.members.get(info.get("object", ""), self.default)
+        return self.members.get(info.get(self.key, ""), self.default)
 
     def is_closing(self, info: Mapping[str, Any]) -> bool:
         return self.expert_for(info).is_closing(info)
@@ -150,6 +147,17 @@ class ObjectExpert:
 
     def __call__(self, obs: np.ndarray, info: Mapping[str, Any]) -> np.ndarray:
         return self.act(info)
+
+
+class ObjectExpert(MemberPerEpisode):
+    """The expert `"object"`: for the item being carried (`info["object"]`), the family member best on it
+    (`OBJECT_MEMBERS`); on the paper's cylinder (no `"object"` in info), the paper's expert."""
+
+    key = "object"
+
+    def __init__(self, n_actions: int = 1) -> None:
+        members = {name: ScriptedExpert(**v, n_actions=n_actions) for name, v in OBJECT_MEMBERS.items()}
+        super().__init__(members, ScriptedExpert(n_actions=n_actions))
 
 
 ORACLE_TABLE = Path(__file__).parent / "data" / "solvable_reaches.csv"
@@ -157,56 +165,35 @@ ORACLE_TABLE = Path(__file__).parent / "data" / "solvable_reaches.csv"
 of docs/data/human-reaches/solvable_reaches.csv): one 0/1 per member of FAMILY."""
 
 
-class ReachOracleExpert:
+class ReachOracleExpert(MemberPerEpisode):
     """The expert `"oracle"`: on a shipped recording (`info["reach"]`), a family member that grasped it in
-    `ORACLE_TABLE` (the `reach` expert where it did, else the succeeding member that differs from it in the
-    fewest parameters, then the first in FAMILY); on any other reach, or one no member grasped, the `reach` expert.
+    `table` (the `reach` expert where it did, else the succeeding member that differs from it in the fewest
+    parameters, then the first in FAMILY); on any other reach, or one no member grasped, the `reach` expert.
+    Each reach's member is chosen from that reach's row alone."""
 
-    It knows which recording carries the hand and how it ends, which a prosthesis does not: a demonstrator
-    (`--demonstrator oracle`), not a controller. Each reach's member is chosen from that reach's row alone.
-    """
+    key = "reach"
 
     def __init__(self, n_actions: int = 1, table: Path = ORACLE_TABLE) -> None:
-        family = FAMILY
-        base = {**{k: getattr(ScriptedExpert(), k) for k in family[0]}, **EXPERT_PRESETS["reach"]}
-        self.default = ScriptedExpert(**base, n_actions=n_actions)
+        base = {**{k: getattr(ScriptedExpert(), k) for k in FAMILY[0]}, **EXPERT_PRESETS["reach"]}
         with open(table, newline="") as f:
             rows = list(csv.DictReader(f))
 
-        def distance(m: int) -> tuple[int, int]:
-            return sum(family[m][k] != base[k] for k in base), m
+        def differences(m: int) -> tuple[int, int]:
+            return sum(FAMILY[m][k] != base[k] for k in base), m
 
-        self.members: dict[str, ScriptedExpert] = {}
+        members = {}
         for row in rows:
             succeeding = [m for m, bit in enumerate(row["successes"]) if bit == "1"]
             if succeeding:
-                self.members[row["reach"]] = ScriptedExpert(**family[min(succeeding, key=distance)],
-                                                            n_actions=n_actions)  # fmt: skip
-
-    @property
-    def critical_distance(self) -> float:
-        """The largest d_c of its members: below it, every member may be closing."""
-        return max(e.critical_distance for e in (self.default, *self.members.values()))
-
-    def expert_for(self, info: Mapping[str, Any]) -> ScriptedExpert:
-        """The member that acts on the episode of `info`."""
-        return self.members.get(info.get("reach", ""), self.default)
-
-    def is_closing(self, info: Mapping[str, Any]) -> bool:
-        return self.expert_for(info).is_closing(info)
-
-    def act(self, info: Mapping[str, Any]) -> np.ndarray:
-        return self.expert_for(info).act(info)
-
-    def __call__(self, obs: np.ndarray, info: Mapping[str, Any]) -> np.ndarray:
-        return self.act(info)
+                members[row["reach"]] = ScriptedExpert(**FAMILY[min(succeeding, key=differences)], n_actions=n_actions)
+        super().__init__(members, ScriptedExpert(**base, n_actions=n_actions))
 
 
 EXPERTS: tuple[str, ...] = (*EXPERT_PRESETS, "object", "oracle")
 """The names `make_expert` (and the training option `expert`) accept."""
 
 
-def make_expert(name: str, n_actions: int = 1) -> ScriptedExpert | ObjectExpert | ReachOracleExpert:
+def make_expert(name: str, n_actions: int = 1) -> ScriptedExpert | MemberPerEpisode:
     """The expert named `name`: a preset of `ScriptedExpert`, `"object"`, the member chosen per item, or `"oracle"`,
     the member chosen per shipped recording."""
     if name == "object":
