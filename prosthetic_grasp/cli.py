@@ -666,13 +666,8 @@ def _cmd_solvable(args: argparse.Namespace) -> int:
 
 def _solvable_objects(options: EnvOptions, args: argparse.Namespace) -> int:
     """`solvable --objects`: the expert family on every catalogue item, `--episodes` reaches each."""
-    from prosthetic_grasp.experiments.studies.solvability import (
-        member_index,
-        object_summary,
-        object_table,
-        write_object_table,
-    )  # fmt: skip
-    from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS
+    from prosthetic_grasp.experiments.studies.solvability import object_summary, object_table, write_object_table
+    from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, member_index
 
     _make_env(options).close()  # the world builds, before any episode
     rows = object_table(options, args.episodes, args.seed, args.workers)

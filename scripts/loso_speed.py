@@ -26,10 +26,10 @@ import numpy as np
 from prosthetic_grasp.experiments.atomic_files import atomic_write_text
 from prosthetic_grasp.experiments.studies.human_loso import held_out_episodes
 from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
-from prosthetic_grasp.experiments.studies.solvability import member_index, member_success, read_table
+from prosthetic_grasp.experiments.studies.solvability import member_success, read_table
 from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
 from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
-from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS
+from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, member_index
 
 
 def trial_runs(study: Path) -> list[tuple[str, str, Path]]:

@@ -130,8 +130,7 @@ def test_the_robustness_grid_has_the_catalogue_as_a_family():
 
 
 def test_the_object_expert_acts_as_the_member_chosen_for_the_item_it_holds():
-    from prosthetic_grasp.experiments.studies.solvability import FAMILY, member_index
-    from prosthetic_grasp.expert.scripted_expert import OBJECT_MEMBERS, ObjectExpert
+    from prosthetic_grasp.expert.scripted_expert import FAMILY, OBJECT_MEMBERS, ObjectExpert, member_index
 
     assert set(OBJECT_MEMBERS) == set(YCB_ITEMS)
     assert all(FAMILY[member_index(v)] == {**FAMILY[0], **v} for v in OBJECT_MEMBERS.values())

@@ -97,6 +97,11 @@ FAMILY: tuple[dict[str, float], ...] = tuple(
 )
 """Every combination: 48 members."""
 
+
+def member_index(values: dict[str, float]) -> int:
+    """The index in FAMILY of the expert with `values` (the paper's values for what it leaves out)."""
+    return FAMILY.index({**FAMILY[0], **values})
+
 _SOFT = {"gain": 2.0, "h_open": 0.0, "h_closed": 1.0, "critical_distance": 0.15}  # open, close fully, gently
 _FIRM = {"gain": 4.0, "h_open": 0.0, "h_closed": 1.0, "critical_distance": 0.15, "close_distance": 0.12}
 OBJECT_MEMBERS: dict[str, dict[str, float]] = {
@@ -174,7 +179,7 @@ class ReachOracleExpert(MemberPerEpisode):
     key = "reach"
 
     def __init__(self, n_actions: int = 1, table: Path = ORACLE_TABLE) -> None:
-        base = {**{k: getattr(ScriptedExpert(), k) for k in FAMILY[0]}, **EXPERT_PRESETS["reach"]}
+        base = FAMILY[member_index(EXPERT_PRESETS["reach"])]
         with open(table, newline="") as f:
             rows = list(csv.DictReader(f))
 

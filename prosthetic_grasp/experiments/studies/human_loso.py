@@ -34,7 +34,7 @@ from prosthetic_grasp.experiments.studies.solvability import (
 )
 from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
 from prosthetic_grasp.experiments.studies.sweeps import TEST_CHECKPOINTS, Trial, held_out_file, trial_config, trial_dir
-from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS
+from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, member_index
 
 NAME = "human-loso"
 DEFAULT_BASE: dict[str, Any] = {"preset": "human"}
@@ -146,10 +146,7 @@ def oracle_reaches(out: Path, options: EnvOptions) -> int:
 
 def _member(expert: str) -> int:
     """The family member that is the named expert preset."""
-    from prosthetic_grasp.expert import ScriptedExpert
-
-    values = {**{k: getattr(ScriptedExpert(), k) for k in FAMILY[0]}, **EXPERT_PRESETS[expert]}
-    return FAMILY.index(values)
+    return member_index(EXPERT_PRESETS[expert])
 
 
 def _rate(successes: Sequence[float]) -> dict[str, Any]:

@@ -105,11 +105,6 @@ def object_summary(rows: Sequence[dict[str, Any]], members: dict[str, int]) -> d
     return out
 
 
-def member_index(values: dict[str, float]) -> int:
-    """The index in FAMILY of the expert with `values` (the paper's values for what it leaves out)."""
-    return FAMILY.index({**FAMILY[0], **values})
-
-
 def solvability_table(options: EnvOptions, seed: int = GRASP_POINT_SEED, workers: int = 1,
                       progress: bool = True) -> list[dict[str, Any]]:  # fmt: skip
     """`reach_outcomes` of every reach `options` selects (reach i with seed + i), on `workers` processes."""
