@@ -13,7 +13,10 @@ of the run's observation set) and gets commands in [-1, 1].
 A policy trained with `residual` corrects its scripted expert: the controller computes the expert's command
 (eq. 5) from the same measurement and adds the policy's correction. The expert reads the distance to the object
 relative to its value at the start of the reach, so call `controller.reset()` when a reach begins (the next
-measurement sets that reference, as the simulator's reset does); other policies keep no state.
+measurement sets that reference, as the simulator's reset does). A policy trained with `obs_history` > 1 sees
+past frames too: feed it one frame of its observation set per control step (20 ms), and the controller keeps
+the history (`reset()` empties it; the first frame of a reach fills it, as the simulator's reset does). Other
+policies keep no state.
 
 A palm-camera student (`prosthetic-grasp distill`, observation set O6) takes the sensed vector and the
 camera's raw uint8 image: `controller(sensed, image=image)` (or `controller({"image": ..., "sensed": ...})`).
@@ -23,6 +26,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -71,6 +75,11 @@ class GraspController:
         self.n_obs: int = int(self.metadata["n_obs"])
         self.n_act: int = int(self.metadata["n_act"])
         self.obs_set: str = self.metadata["obs_set"]
+        # obs_history: the graph reads `frames` frames, obs_history_step control steps apart, newest first
+        self.frames: int = int(self.metadata.get("obs_history", 1))
+        self._history_step = int(self.metadata.get("obs_history_step", 1))
+        self.n_frame: int = self.n_obs // self.frames
+        self._history: deque[np.ndarray] = deque(maxlen=(self.frames - 1) * self._history_step + 1)
         # A residual policy's expert (export.residual_metadata): its rule, and where its inputs lie in x.
         self.residual: dict | None = self.metadata.get("residual")
         self._reference_distance: float | None = None
@@ -137,6 +146,19 @@ class GraspController:
         """A reach begins: the next measurement's distance to the object is the reference of the normalized
         distance that a residual policy's expert reads (a no-op for other policies)."""
         self._reference_distance = None
+        self._history.clear()
+
+    def _stack(self, frame: np.ndarray) -> None:
+        """The graph's input: `frame`, then the frames obs_history_step, 2 obs_history_step, ... calls before it
+        (at the start of a reach, `frame` again, as if the hand had rested there)."""
+        history = self._history
+        if not history:
+            history.extend([frame] * (history.maxlen or 1))
+        else:
+            history.append(frame)
+        n = self.n_frame
+        for i in range(self.frames):
+            self._input[0, i * n : (i + 1) * n] = history[-1 - i * self._history_step]
 
     def _expert_command(self, x: np.ndarray) -> np.float32:
         """The residual policy's scripted expert (eq. 5) on the measurement `x`."""
@@ -158,7 +180,7 @@ class GraspController:
         return np.float32(np.clip(rule["gain"] * (target - closure), -1.0, 1.0))
 
     def __call__(self, measurement: np.ndarray | dict[str, np.ndarray], image: np.ndarray | None = None) -> np.ndarray:
-        """The command (n_act,) in [-1, 1] for one measurement (n_obs,) (a student: the sensed vector, and the
+        """The command (n_act,) in [-1, 1] for one measurement (n_frame,: n_obs, or one frame of a history) (a student: the sensed vector, and the
         camera `image`, or both as O6's dict); ValueError on a wrong size or NaN."""
         if isinstance(measurement, dict):
             measurement, image = measurement["sensed"], measurement["image"]
@@ -169,16 +191,19 @@ class GraspController:
             self._image[0] = image
         elif image is not None:
             raise ValueError(f"this controller runs a state policy (observation set {self.obs_set}): it takes no image")
-        if np.shape(measurement) != (self.n_obs,):
+        if np.shape(measurement) != (self.n_frame,):
             raise ValueError(
-                f"measurement must be a vector of {self.n_obs} values (observation set {self.obs_set}), "
+                f"measurement must be a vector of {self.n_frame} values (observation set {self.obs_set}), "
                 f"got shape {np.shape(measurement)}"
             )
         x = self._input
-        x[0] = measurement
-        if not math.isfinite(x.sum()):  # NaN or inf anywhere makes the sum non-finite
-            bad = np.flatnonzero(~np.isfinite(x[0]))
+        frame = x[0] if self.frames == 1 else np.empty(self.n_frame)
+        frame[:] = measurement
+        if not math.isfinite(frame.sum()):  # NaN or inf anywhere makes the sum non-finite (the history keeps none)
+            bad = np.flatnonzero(~np.isfinite(frame))
             raise ValueError(f"measurement has NaN or infinite values at index {', '.join(map(str, bad[:5]))}")
+        if self.frames > 1:
+            self._stack(frame)
         if self.backend == "numpy":
             out = self._run_numpy(x[0])
         else:

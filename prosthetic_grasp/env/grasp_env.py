@@ -179,6 +179,9 @@ class ProstheticGraspEnv(gym.Env):
         self.world: dict[str, Any] = randomization.sample(self._streams)
         self._rest_height = sc.OBJECT_REST_HEIGHT
         self._sensed: deque | None = None
+        # obs_history: the frames a state observation stacks, the newest last (cleared at reset)
+        span = (options.obs_history - 1) * options.obs_history_step + 1
+        self._history: deque | None = deque(maxlen=span) if options.obs_history > 1 else None
 
         self.hand: HandSpec = load_hand(options.hand)
         self._sizes = element_sizes(self.hand.n_joints)
@@ -218,7 +221,8 @@ class ProstheticGraspEnv(gym.Env):
             self._layout = self._state_layout(options.obs_set)
             low = np.concatenate([np.full(self._sizes[e], ELEMENT_BOUNDS[e][0]) for e in self.obs_elements])
             high = np.concatenate([np.full(self._sizes[e], ELEMENT_BOUNDS[e][1]) for e in self.obs_elements])
-            self.observation_space = spaces.Box(low, high, dtype=np.float64)
+            frames = options.obs_history
+            self.observation_space = spaces.Box(np.tile(low, frames), np.tile(high, frames), dtype=np.float64)
 
         self.transport: Transport | None = None
         self._steps = 0
@@ -375,6 +379,8 @@ class ProstheticGraspEnv(gym.Env):
         self._initial_distance_xy = float(np.linalg.norm(self._r_rel()[:2]))
         noisy = world["obs_noise"] is not None or world["obs_delay"] is not None
         self._sensed = deque(maxlen=(world["obs_delay"] or 0) + 1) if noisy else None
+        if self._history is not None:
+            self._history.clear()
         obs, info = self._observe(d.qpos[self._obj_qadr + 2] - self._rest_height)
         info["world"] = {k: v for k, v in world.items() if v is not None}
         return obs, info
@@ -565,6 +571,8 @@ class ProstheticGraspEnv(gym.Env):
             info["reach"] = self.current_reach.name
         if self._sensed is not None:
             vector = self._sense(vector, info, self._sensed)
+        if self._history is not None:
+            vector = self._stacked(vector)
         if self.palm_camera is None:
             return vector, info
         image = self.palm_camera.capture(self.data, self.world["image_noise"], self._streams["image_noise"])
@@ -602,6 +610,18 @@ class ProstheticGraspEnv(gym.Env):
         late = sensed[0]
         info.update(zip(keys, late[-3:].tolist()))
         return late[:-3].copy()
+
+    def _stacked(self, frame: np.ndarray) -> np.ndarray:
+        """`frame` followed by the frames obs_history_step, 2 obs_history_step, ... control steps before it; at
+        reset the history is as if the hand had rested there all along (as the sensor delay's)."""
+        history = self._history
+        assert history is not None
+        if not history:
+            history.extend([frame] * (history.maxlen or 1))
+        else:
+            history.append(frame)
+        step = self.options.obs_history_step
+        return np.concatenate([history[-1 - i * step] for i in range(self.options.obs_history)])
 
     # ----------------------------------------------------------------------------------------------
     def hand_object_contacts(self) -> int:

@@ -18,7 +18,7 @@ from prosthetic_grasp.env.carry import CARRIES, ArmImpedance
 from prosthetic_grasp.env.hands import HandError, load_hand
 from prosthetic_grasp.env.human_reaches import HumanReach, ReachDataError, load_reaches, select_reaches
 from prosthetic_grasp.env.objects import CATALOGUE, CatalogueItem, parse_objects
-from prosthetic_grasp.env.observations import IMAGE_CHANNELS, OBS_SET_NAMES
+from prosthetic_grasp.env.observations import IMAGE_CHANNELS, OBS_SET_NAMES, PIXEL_OBS_SETS
 from prosthetic_grasp.env.randomization import DomainRandomization
 from prosthetic_grasp.env.reach_replay import DEFAULT_TIME_STRETCH
 
@@ -75,6 +75,14 @@ class EnvOptions:
     obs_set: str = option(
         "O0", "observation set O0..O5 (paper Table III), or O6 (palm camera and the hand's own sensing)",
         choices=OBS_SET_NAMES,
+    )  # fmt: skip
+    obs_history: int = option(
+        1, "state sets: the observation holds this many frames of the set, newest first, obs_history_step control "
+        "steps apart (1: the present only, the paper); a policy then sees how the reach has moved", bounds=(1, 16),
+    )  # fmt: skip
+    obs_history_step: int = option(
+        1, "state sets with obs_history > 1: control steps (20 ms each) between two frames of the history",
+        bounds=(1, 50),
     )  # fmt: skip
     action_mode: str = option("synergy", "synergy (one command, the paper) or fingers (five)", choices=ACTION_MODES)
     hand: str = option(
@@ -162,6 +170,12 @@ class EnvOptions:
             if given:
                 raise EnvOptionError(f"{given[0]} needs transport='human' (got {given[0]}={getattr(self, given[0])!r})",
                                      option=given[0])  # fmt: skip
+        if self.obs_history > 1 and self.obs_set in PIXEL_OBS_SETS:
+            raise EnvOptionError(f"obs_history={self.obs_history} stacks a state set's frames; obs_set={self.obs_set} "
+                                 "is the palm camera: use a state set (O0-O5) or obs_history=1", option="obs_history")
+        if self.obs_history == 1 and self.obs_history_step != 1:
+            raise EnvOptionError(f"obs_history_step={self.obs_history_step} needs obs_history > 1 (got 1)",
+                                 option="obs_history_step")  # fmt: skip
         if self.carry != "compliant":
             changed = [f.name for f in fields(self) if f.name in ARM_IMPEDANCE and getattr(self, f.name) != f.default]
             if changed:

@@ -89,6 +89,8 @@ def export_policy(policy: RunPolicy, fmt: str, out: str | Path, source: str = ""
                 "seed": cfg.get("seed")}  # fmt: skip
     if residual is not None:
         metadata["residual"] = residual
+    if env.obs_history > 1:  # the controller keeps the history: it is fed one frame at a time
+        metadata["obs_history"], metadata["obs_history_step"] = env.obs_history, env.obs_history_step
     return _write(module, {INPUT_NAME: torch.zeros(1, policy.n_obs, dtype=torch.float64)}, metadata, fmt, out,
                   script=True)
 

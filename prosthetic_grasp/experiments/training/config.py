@@ -210,11 +210,13 @@ def _check_dataset(c: TrainConfig) -> None:
     n_obs, n_act = dataset.observation_space.shape[0], dataset.action_space.shape[0]
     e = c.env
     hand = load_hand(e.hand)
-    want_act, want_obs = 1 if e.action_mode == "synergy" else hand.n_fingers, obs_set_size(e.obs_set, hand.n_joints)
+    want_act = 1 if e.action_mode == "synergy" else hand.n_fingers
+    want_obs = obs_set_size(e.obs_set, hand.n_joints) * e.obs_history
     if n_obs != want_obs or n_act != want_act:
         raise ConfigError(
             f"expert_dataset {c.expert_dataset!r} holds {n_obs} observations and {n_act} actions; "
-            f"obs_set={e.obs_set} with action_mode={e.action_mode} on hand {e.hand!r} needs {want_obs} and {want_act}"
+            f"obs_set={e.obs_set} (obs_history={e.obs_history}) with action_mode={e.action_mode} on hand {e.hand!r} needs "
+            f"{want_obs} and {want_act}"
         )
 
 
