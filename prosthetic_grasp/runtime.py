@@ -180,8 +180,9 @@ class GraspController:
         return np.float32(np.clip(rule["gain"] * (target - closure), -1.0, 1.0))
 
     def __call__(self, measurement: np.ndarray | dict[str, np.ndarray], image: np.ndarray | None = None) -> np.ndarray:
-        """The command (n_act,) in [-1, 1] for one measurement (n_frame,: n_obs, or one frame of a history) (a student: the sensed vector, and the
-        camera `image`, or both as O6's dict); ValueError on a wrong size or NaN."""
+        """The command (n_act,) in [-1, 1] for one measurement (n_frame,), one frame of the observation set (a
+        student: the sensed vector, and the camera `image`, or both as O6's dict); ValueError on a wrong size or
+        NaN."""
         if isinstance(measurement, dict):
             measurement, image = measurement["sensed"], measurement["image"]
         if self.image_shape is not None:

@@ -215,8 +215,8 @@ def _check_dataset(c: TrainConfig) -> None:
     if n_obs != want_obs or n_act != want_act:
         raise ConfigError(
             f"expert_dataset {c.expert_dataset!r} holds {n_obs} observations and {n_act} actions; "
-            f"obs_set={e.obs_set} (obs_history={e.obs_history}) with action_mode={e.action_mode} on hand {e.hand!r} needs "
-            f"{want_obs} and {want_act}"
+            f"obs_set={e.obs_set} (obs_history={e.obs_history}) with action_mode={e.action_mode} on hand "
+            f"{e.hand!r} needs {want_obs} and {want_act}"
         )
 
 

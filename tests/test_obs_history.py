@@ -1,0 +1,90 @@
+"""obs_history: a state observation that holds past frames of its set, in simulation and on a controller."""
+
+import numpy as np
+import pytest
+import torch
+
+from prosthetic_grasp.agent.networks import TanhGaussianPolicy
+from prosthetic_grasp.agent.normalization import ObservationNormalizer
+from prosthetic_grasp.cli import main
+from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+from prosthetic_grasp.experiments.deployment.export import export_policy
+from prosthetic_grasp.experiments.rollout import run_episode
+from prosthetic_grasp.experiments.training.config import make_config
+from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy, policy_payload
+from prosthetic_grasp.experiments.training.trainer import make_env
+from prosthetic_grasp.expert import ScriptedExpert
+from prosthetic_grasp.expert.scripted_expert import make_expert
+
+
+def test_the_stacked_frames_are_the_single_frame_worlds_past_observations():
+    plain = ProstheticGraspEnv(randomization={"obs_noise": [0.01, 0.01]})
+    stacked = ProstheticGraspEnv(obs_history=3, obs_history_step=2, randomization={"obs_noise": [0.01, 0.01]})
+    n = plain.observation_space.shape[0]
+    assert stacked.observation_space.shape == (3 * n,)
+    assert np.array_equal(stacked.observation_space.low, np.tile(plain.observation_space.low, 3))
+    expert = ScriptedExpert()
+    for seed in (2, 9):
+        frame, info = plain.reset(seed=seed)
+        obs, _ = stacked.reset(seed=seed)
+        past = [frame]
+        # at reset the history is the first frame, as if the hand had rested there
+        assert all(np.array_equal(obs[i * n : (i + 1) * n], frame) for i in range(3))
+        done = False
+        while not done:
+            action = expert(frame, info)
+            frame, _, terminated, truncated, info = plain.step(action)
+            obs, *_ = stacked.step(action)
+            past.append(frame)
+            for i in range(3):  # newest first, two control steps apart
+                assert np.array_equal(obs[i * n : (i + 1) * n], past[max(0, len(past) - 1 - 2 * i)])
+            done = terminated or truncated
+        assert len(past) > 100  # a whole episode, noise included, was compared
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--obs-history", "0"], "obs_history=0 must be in [1, 16]"),
+    (["--obs-history-step", "3"], "obs_history_step=3 needs obs_history > 1"),
+    (["--obs-history", "2", "--obs-set", "O6"], "obs_set=O6 is the palm camera"),
+])  # fmt: skip
+def test_a_history_that_cannot_work_is_refused_in_one_line(argv, message, capsys, tmp_path):
+    assert main(["train", "--episodes", "1", "--out", str(tmp_path / "run"), *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "run").exists()
+
+
+def test_an_exported_history_policy_keeps_the_history_on_the_controller(tmp_path):
+    from prosthetic_grasp.runtime import GraspController
+
+    config = make_config(residual=True, expert="reach", obs_history=4, obs_history_step=3)
+    env = make_env(config)
+    n_obs = env.observation_space.shape[0]
+    torch.manual_seed(2)
+    net = TanhGaussianPolicy(n_obs, 1, hidden=32)
+    for p in net.parameters():
+        p.data.normal_(0.0, 0.3)
+    norm = ObservationNormalizer(n_obs)
+    expert = make_expert("reach")
+    norm.update(np.array(run_episode(env, lambda obs, info: expert.act(info), 0, record=True).observations))
+    policy = TrainedPolicy(policy_payload(net.state_dict(), norm, {**config.as_dict(), "hidden": 32}))
+    controller = GraspController(export_policy(policy, "onnx", tmp_path / "history.onnx"), backend="numpy")
+    assert (controller.frames, controller.n_frame, controller.n_obs) == (4, 52, 208)
+    ours, reference = [], []
+    for seed in (4, 5):
+        obs, info = env.reset(seed=seed)
+        controller.reset()  # a reach begins: the history empties and the expert's reference is unset
+        done = False
+        while not done:
+            action = policy(obs, info)
+            ours.append(controller(obs[:52]))  # the controller is fed the present frame only
+            reference.append(action)
+            obs, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+    assert np.abs(np.array(ours) - np.array(reference)).max() < 1e-5
+    assert np.ptp(np.array(reference)) > 0.1  # varied commands, not a constant
+    with pytest.raises(ValueError, match="must be a vector of 52 values"):
+        controller(obs)
+    with pytest.raises(ValueError, match="NaN"):
+        controller(np.full(52, np.nan))
+    assert controller(obs[:52]).shape == (1,)  # the refused NaN frame did not enter the history
