@@ -96,6 +96,8 @@ class ProstheticGraspEnv(gym.Env):
     joint angles, hand position and quaternion, object position and quaternion; velocity = 11 joint
     velocities, hand linear and angular velocity, object linear and angular velocity; r_rel = object
     minus palm centre (m); closure h in [0, 1] is the largest normalized flexion of the proximal joints.
+    Beyond the paper, `obs_extra` appends elements to a state set (object_size: the object's half-width facing
+    the hand and its height, m) and `obs_history` K stacks K frames of it, newest first (K times the size).
 
     ## Rewards
     Sparse: 1 at each step where the object's centre of mass is at least `lift_threshold` (12.5 cm)
@@ -166,7 +168,7 @@ class ProstheticGraspEnv(gym.Env):
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"unknown render_mode {render_mode!r}; choose one of {', '.join(RENDER_MODES)} or None")
         self.pixels = options.obs_set in PIXEL_OBS_SETS
-        self.obs_elements = () if self.pixels else OBS_SETS[options.obs_set]
+        self.obs_elements = () if self.pixels else (*OBS_SETS[options.obs_set], *options.extra_elements())
         self.render_mode = render_mode
         self.width, self.height = int(width), int(height)
         if self.width <= 0 or self.height <= 0:
@@ -179,6 +181,7 @@ class ProstheticGraspEnv(gym.Env):
         self.world: dict[str, Any] = randomization.sample(self._streams)
         self._rest_height = sc.OBJECT_REST_HEIGHT
         self._sensed: deque | None = None
+        self._object_size = (sc.OBJECT_RADIUS, 2 * sc.OBJECT_HALF_HEIGHT)  # (m) until a reset places one
         # obs_history: the frames a state observation stacks, the newest last (cleared at reset)
         span = (options.obs_history - 1) * options.obs_history_step + 1
         self._history: deque | None = deque(maxlen=span) if options.obs_history > 1 else None
@@ -218,7 +221,7 @@ class ProstheticGraspEnv(gym.Env):
                 "sensed": spaces.Box(-SENSED_BOUND, SENSED_BOUND, (sensed_size(self.hand.n_joints),), dtype=np.float64),
             })  # fmt: skip
         else:
-            self._layout = self._state_layout(options.obs_set)
+            self._layout = obs_set_layout(options.obs_set, self.hand.n_joints, options.extra_elements())
             low = np.concatenate([np.full(self._sizes[e], ELEMENT_BOUNDS[e][0]) for e in self.obs_elements])
             high = np.concatenate([np.full(self._sizes[e], ELEMENT_BOUNDS[e][1]) for e in self.obs_elements])
             frames = options.obs_history
@@ -352,6 +355,7 @@ class ProstheticGraspEnv(gym.Env):
             world["object"], world["object_turn"] = item.name, float(rng.uniform(0, 2 * math.pi)) if item.turns else 0.0
         placed = self._apply_world(world)
         self._rest_height = placed.rest_height
+        self._object_size = (placed.radius, placed.height)
         mujoco.mj_resetData(m, d)
         start, grasp, yaw = self._sample_reach(
             placed.radius - sc.OBJECT_RADIUS, world["lateral_offset"] or 0.0, placed.height
@@ -594,6 +598,8 @@ class ProstheticGraspEnv(gym.Env):
                 obs[start] = distance
             elif element == "closure":
                 obs[start] = closure
+            elif element == "object_size":
+                obs[start:stop] = self._object_size
             else:  # normalized_distance
                 obs[start] = distance / self._initial_distance_xy
         return obs

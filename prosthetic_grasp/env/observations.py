@@ -17,6 +17,7 @@ def element_sizes(n_joints: int = PAPER_HAND_JOINTS) -> dict[str, int]:
         "abs_r_rel_xy": 1,  # |r_rel| projected on the table (m)
         "closure": 1,  # h: 0 fully open, 1 fully closed
         "normalized_distance": 1,  # d = |r_rel,xy| / |r_rel,xy| at reset (the expert's input)
+        "object_size": 2,  # the object's half-width facing the hand and its height (m): beyond the paper
     }
 
 
@@ -31,6 +32,7 @@ ELEMENT_BOUNDS: dict[str, tuple[float, float]] = {
     "abs_r_rel_xy": (0.0, 10.0),
     "closure": (-0.5, 1.5),  # soft joint limits let h leave [0, 1] by a little
     "normalized_distance": (0.0, 100.0),
+    "object_size": (0.0, 1.0),
 }
 """Finite bounds of each element for the observation space (a physics state outside them has diverged)."""
 
@@ -45,19 +47,26 @@ OBS_SETS: dict[str, tuple[str, ...]] = {
 """The elements of each observation set, in the order they are concatenated."""
 
 
-def obs_set_layout(name: str, n_joints: int = PAPER_HAND_JOINTS) -> list[tuple[str, int, int]]:
-    """(element, start, stop) of each element of state set `name` in its vector, for a hand of `n_joints`."""
+EXTRA_ELEMENTS: tuple[str, ...] = ("object_size",)
+"""Elements beyond the paper's sets that `obs_extra` may append to a state set (after the set's own)."""
+
+
+def obs_set_layout(name: str, n_joints: int = PAPER_HAND_JOINTS, extra: tuple[str, ...] = ()
+                   ) -> list[tuple[str, int, int]]:  # fmt: skip
+    """(element, start, stop) of each element of state set `name`, then of the `extra` elements, in its
+    vector, for a hand of `n_joints`."""
     sizes, layout, start = element_sizes(n_joints), [], 0
-    for element in OBS_SETS[name]:
+    for element in (*OBS_SETS[name], *extra):
         layout.append((element, start, start + sizes[element]))
         start += sizes[element]
     return layout
 
 
-def obs_set_size(name: str, n_joints: int = PAPER_HAND_JOINTS) -> int:
-    """Length of the observation vector of set `name` (one of OBS_SETS) for a hand of `n_joints` joints."""
+def obs_set_size(name: str, n_joints: int = PAPER_HAND_JOINTS, extra: tuple[str, ...] = ()) -> int:
+    """Length of the observation vector of set `name` (one of OBS_SETS) with the `extra` elements, for a hand
+    of `n_joints` joints (one frame: obs_history multiplies it)."""
     sizes = element_sizes(n_joints)
-    return sum(sizes[e] for e in OBS_SETS[name])
+    return sum(sizes[e] for e in (*OBS_SETS[name], *extra))
 
 
 SENSED_SIZES: dict[str, int] = {

@@ -18,7 +18,7 @@ from prosthetic_grasp.env.carry import CARRIES, ArmImpedance
 from prosthetic_grasp.env.hands import HandError, load_hand
 from prosthetic_grasp.env.human_reaches import HumanReach, ReachDataError, load_reaches, select_reaches
 from prosthetic_grasp.env.objects import CATALOGUE, CatalogueItem, parse_objects
-from prosthetic_grasp.env.observations import IMAGE_CHANNELS, OBS_SET_NAMES, PIXEL_OBS_SETS
+from prosthetic_grasp.env.observations import EXTRA_ELEMENTS, IMAGE_CHANNELS, OBS_SET_NAMES, PIXEL_OBS_SETS
 from prosthetic_grasp.env.randomization import DomainRandomization
 from prosthetic_grasp.env.reach_replay import DEFAULT_TIME_STRETCH
 
@@ -75,6 +75,10 @@ class EnvOptions:
     obs_set: str = option(
         "O0", "observation set O0..O5 (paper Table III), or O6 (palm camera and the hand's own sensing)",
         choices=OBS_SET_NAMES,
+    )  # fmt: skip
+    obs_extra: str = option(
+        "", "state sets: elements beyond the paper's appended to the set, joined by commas: object_size (the "
+        "object's half-width facing the hand and its height, m, what a palm camera could estimate); empty: none",
     )  # fmt: skip
     obs_history: int = option(
         1, "state sets: the observation holds this many frames of the set, newest first, obs_history_step control "
@@ -173,6 +177,15 @@ class EnvOptions:
         if self.obs_history > 1 and self.obs_set in PIXEL_OBS_SETS:
             raise EnvOptionError(f"obs_history={self.obs_history} stacks a state set's frames; obs_set={self.obs_set} "
                                  "is the palm camera: use a state set (O0-O5) or obs_history=1", option="obs_history")
+        unknown = [e for e in self.extra_elements() if e not in EXTRA_ELEMENTS]
+        if unknown:
+            raise EnvOptionError(f"unknown obs_extra element {unknown[0]!r}; choose from {', '.join(EXTRA_ELEMENTS)}",
+                                 option="obs_extra")  # fmt: skip
+        if len(set(self.extra_elements())) != len(self.extra_elements()):
+            raise EnvOptionError(f"obs_extra={self.obs_extra!r} names an element twice", option="obs_extra")
+        if self.obs_extra and self.obs_set in PIXEL_OBS_SETS:
+            raise EnvOptionError(f"obs_extra={self.obs_extra!r} extends a state set; obs_set={self.obs_set} is the "
+                                 "palm camera: use a state set (O0-O5) or leave obs_extra empty", option="obs_extra")
         if self.obs_history == 1 and self.obs_history_step != 1:
             raise EnvOptionError(f"obs_history_step={self.obs_history_step} needs obs_history > 1 (got 1)",
                                  option="obs_history_step")  # fmt: skip
@@ -230,6 +243,10 @@ class EnvOptions:
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready: ranges as [low, high] lists."""
         return {f.name: list(v) if isinstance(v := getattr(self, f.name), tuple) else v for f in fields(self)}
+
+    def extra_elements(self) -> tuple[str, ...]:
+        """The `obs_extra` elements, in order."""
+        return tuple(e.strip() for e in self.obs_extra.split(",") if e.strip())
 
     def domain_randomization(self) -> DomainRandomization:
         """The parsed `randomization` option."""

@@ -86,6 +86,9 @@ def student_options(teacher: RunPolicy, given: Mapping[str, Any]) -> EnvOptions:
     teacher cannot teach in it (not a state policy, or another action mode)."""
     if teacher.env_options.obs_set == "O6" or not isinstance(teacher, TrainedPolicy):
         raise ValueError("the teacher must be a state policy (O0-O5); this run is itself a camera student")
+    if teacher.env_options.obs_extra:
+        raise ValueError(f"the teacher sees obs_extra={teacher.env_options.obs_extra!r}, which distillation does not "
+                         "show it: distill a teacher trained without obs_extra")
     if teacher.env_options.obs_history > 1:
         raise ValueError(f"the teacher sees obs_history={teacher.env_options.obs_history} frames and distillation "
                          "shows it the present one: distill a teacher trained with obs_history 1")

@@ -1,4 +1,5 @@
-"""obs_history: a state observation that holds past frames of its set, in simulation and on a controller."""
+"""Observation options beyond the paper's sets: obs_history (past frames of the set, in simulation and on a
+controller) and obs_extra (elements appended to the set, e.g. the object's size)."""
 
 import numpy as np
 import pytest
@@ -46,6 +47,9 @@ def test_the_stacked_frames_are_the_single_frame_worlds_past_observations():
     (["--obs-history", "0"], "obs_history=0 must be in [1, 16]"),
     (["--obs-history-step", "3"], "obs_history_step=3 needs obs_history > 1"),
     (["--obs-history", "2", "--obs-set", "O6"], "obs_set=O6 is the palm camera"),
+    (["--obs-extra", "object_colour"], "unknown obs_extra element 'object_colour'; choose from object_size"),
+    (["--obs-extra", "object_size,object_size"], "names an element twice"),
+    (["--obs-extra", "object_size", "--obs-set", "O6"], "obs_set=O6 is the palm camera"),
 ])  # fmt: skip
 def test_a_history_that_cannot_work_is_refused_in_one_line(argv, message, capsys, tmp_path):
     assert main(["train", "--episodes", "1", "--out", str(tmp_path / "run"), *argv]) == 2
@@ -88,3 +92,26 @@ def test_an_exported_history_policy_keeps_the_history_on_the_controller(tmp_path
     with pytest.raises(ValueError, match="NaN"):
         controller(np.full(52, np.nan))
     assert controller(obs[:52]).shape == (1,)  # the refused NaN frame did not enter the history
+
+
+def test_object_size_is_the_placed_items_width_and_height_after_the_set():
+    from prosthetic_grasp.env.objects import CATALOGUE
+
+    plain = ProstheticGraspEnv(objects="plum,apple,cracker_box,paper_cylinder")
+    sized = ProstheticGraspEnv(objects="plum,apple,cracker_box,paper_cylinder", obs_extra="object_size", obs_set="O3")
+    assert sized.observation_space.shape == (6,)
+    sized = ProstheticGraspEnv(objects="plum,apple,cracker_box,paper_cylinder", obs_extra="object_size")
+    assert sized.observation_space.shape == (54,)
+    sizes = {}
+    for seed in range(12):
+        frame, info = plain.reset(seed=seed)
+        obs, _ = sized.reset(seed=seed)
+        assert np.array_equal(obs[:52], frame)  # the set itself is untouched
+        obs, *_ = sized.step(np.array([0.5], dtype=np.float32))
+        sizes[info["world"]["object"]] = tuple(obs[52:])
+    assert set(sizes) == {"plum", "apple", "cracker_box", "paper_cylinder"}
+    for name in ("plum", "apple"):  # a sphere: its radius and diameter
+        diameter = CATALOGUE[name].size[0]
+        assert sizes[name] == pytest.approx((diameter / 2, diameter))
+    assert sizes["cracker_box"][1] == pytest.approx(CATALOGUE["cracker_box"].size[2])
+    assert sizes["paper_cylinder"] == pytest.approx((0.025, 0.25))  # the paper's cylinder: 2.5 cm, 25 cm tall
