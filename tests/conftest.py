@@ -33,6 +33,33 @@ def make_batch(n=4, n_obs=3, seed=0, terminated=None, n_expert=None):
     )
 
 
+def random_residual_policy(obs_set: str = "O0", expert: str = "reach", seed: int = 1, **env_settings):
+    """A residual policy with non-trivial weights and normalization fitted on two expert episodes, in the world
+    of `obs_set` and `env_settings`; returns (policy, config)."""
+    import torch
+
+    from prosthetic_grasp.agent.networks import TanhGaussianPolicy
+    from prosthetic_grasp.agent.normalization import ObservationNormalizer
+    from prosthetic_grasp.experiments.rollout import run_episode
+    from prosthetic_grasp.experiments.training.config import make_config
+    from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy, policy_payload
+    from prosthetic_grasp.experiments.training.trainer import make_env
+    from prosthetic_grasp.expert.scripted_expert import make_expert
+
+    config = make_config(residual=True, expert=expert, obs_set=obs_set, **env_settings)
+    env = make_env(config)
+    n_obs = env.observation_space.shape[0]
+    torch.manual_seed(seed)
+    policy = TanhGaussianPolicy(n_obs, 1, hidden=32)
+    for p in policy.parameters():
+        p.data.normal_(0.0, 0.3)
+    norm = ObservationNormalizer(n_obs)
+    for episode in range(2):
+        norm.update(np.array(run_episode(env, lambda obs, info: make_expert("reach").act(info), episode,
+                                         record=True).observations))  # fmt: skip
+    return TrainedPolicy(policy_payload(policy.state_dict(), norm, {**config.as_dict(), "hidden": 32})), config
+
+
 @pytest.fixture
 def env():
     e = ProstheticGraspEnv()

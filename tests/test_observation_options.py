@@ -3,19 +3,13 @@ controller) and obs_extra (elements appended to the set, e.g. the object's size)
 
 import numpy as np
 import pytest
-import torch
+from conftest import random_residual_policy
 
-from prosthetic_grasp.agent.networks import TanhGaussianPolicy
-from prosthetic_grasp.agent.normalization import ObservationNormalizer
 from prosthetic_grasp.cli import main
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.experiments.deployment.export import export_policy
-from prosthetic_grasp.experiments.rollout import run_episode
-from prosthetic_grasp.experiments.training.config import make_config
-from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy, policy_payload
 from prosthetic_grasp.experiments.training.trainer import make_env
 from prosthetic_grasp.expert import ScriptedExpert
-from prosthetic_grasp.expert.scripted_expert import make_expert
 
 
 def test_the_stacked_frames_are_the_single_frame_worlds_past_observations():
@@ -61,17 +55,8 @@ def test_a_history_that_cannot_work_is_refused_in_one_line(argv, message, capsys
 def test_an_exported_history_policy_keeps_the_history_on_the_controller(tmp_path):
     from prosthetic_grasp.runtime import GraspController
 
-    config = make_config(residual=True, expert="reach", obs_history=4, obs_history_step=3)
+    policy, config = random_residual_policy(obs_history=4, obs_history_step=3)
     env = make_env(config)
-    n_obs = env.observation_space.shape[0]
-    torch.manual_seed(2)
-    net = TanhGaussianPolicy(n_obs, 1, hidden=32)
-    for p in net.parameters():
-        p.data.normal_(0.0, 0.3)
-    norm = ObservationNormalizer(n_obs)
-    expert = make_expert("reach")
-    norm.update(np.array(run_episode(env, lambda obs, info: expert.act(info), 0, record=True).observations))
-    policy = TrainedPolicy(policy_payload(net.state_dict(), norm, {**config.as_dict(), "hidden": 32}))
     controller = GraspController(export_policy(policy, "onnx", tmp_path / "history.onnx"), backend="numpy")
     assert (controller.frames, controller.n_frame, controller.n_obs) == (4, 52, 208)
     ours, reference = [], []

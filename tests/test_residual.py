@@ -6,6 +6,7 @@ import json
 import numpy as np
 import pytest
 import torch
+from conftest import random_residual_policy
 
 from prosthetic_grasp.agent.networks import TanhGaussianPolicy
 from prosthetic_grasp.agent.normalization import ObservationNormalizer
@@ -114,27 +115,11 @@ def test_a_residual_policy_of_zero_corrections_is_its_expert():
     assert not plain(np.zeros(env.observation_space.shape[0])).any()  # a plain policy is its own action
 
 
-def _random_residual_policy(obs_set: str, expert: str = "reach") -> tuple[TrainedPolicy, dict]:
-    """A residual policy with non-trivial weights and normalization fitted on expert episodes."""
-    config = make_config(residual=True, expert=expert, obs_set=obs_set)
-    env = make_env(config)
-    n_obs = env.observation_space.shape[0]
-    torch.manual_seed(1)
-    policy = TanhGaussianPolicy(n_obs, 1, hidden=32)
-    for p in policy.parameters():
-        p.data.normal_(0.0, 0.3)
-    norm = ObservationNormalizer(n_obs)
-    for seed in range(2):
-        norm.update(np.array(run_episode(env, lambda obs, info: make_expert("reach").act(info), seed,
-                                         record=True).observations))  # fmt: skip
-    return TrainedPolicy(policy_payload(policy.state_dict(), norm, {**config.as_dict(), "hidden": 32})), config
-
-
 @pytest.mark.parametrize("obs_set, backend", [("O0", "onnxruntime"), ("O3", "numpy")])
 def test_an_exported_residual_policy_commands_what_it_does_in_simulation(obs_set, backend, tmp_path):
     from prosthetic_grasp.runtime import GraspController
 
-    policy, config = _random_residual_policy(obs_set)
+    policy, config = random_residual_policy(obs_set)
     controller = GraspController(export_policy(policy, "onnx", tmp_path / "residual.onnx"), backend=backend)
     env = make_env(config)
     ours, reference, corrections = [], [], []
@@ -154,13 +139,13 @@ def test_an_exported_residual_policy_commands_what_it_does_in_simulation(obs_set
 
 
 def test_export_refuses_a_residual_policy_a_controller_cannot_compose(tmp_path):
-    policy, _ = _random_residual_policy("O5")  # closure and normalized distance, but not the distance in m
+    policy, _ = random_residual_policy("O5")  # closure and normalized distance, but not the distance in m
     with pytest.raises(ValueError, match="export needs O0, O1, O3 or O4"):
         export_policy(policy, "onnx", tmp_path / "p.onnx")
-    policy, _ = _random_residual_policy("O0")
+    policy, _ = random_residual_policy("O0")
     with pytest.raises(ValueError, match="ONNX only"):
         export_policy(policy, "torchscript", tmp_path / "p.pt")
-    policy, _ = _random_residual_policy("O0", expert="object")  # it reads which item it carries
+    policy, _ = random_residual_policy("O0", expert="object")  # it reads which item it carries
     with pytest.raises(ValueError, match="expert 'object'"):
         export_policy(policy, "onnx", tmp_path / "p.onnx")
     assert not (tmp_path / "p.onnx").exists() and not (tmp_path / "p.pt").exists()
@@ -219,6 +204,6 @@ def test_the_per_object_study_of_a_residual_policy_shows_the_expert_it_corrects(
     from prosthetic_grasp.env.options import EnvOptions
     from prosthetic_grasp.experiments.studies.robustness import run_per_object
 
-    policy, _ = _random_residual_policy("O0")
+    policy, _ = random_residual_policy("O0")
     rows = run_per_object(tmp_path, policy, EnvOptions(objects="peach"), episodes=1)
     assert [r["policy"] for r in rows] == ["trained", "expert", "object expert", "reach expert"]
