@@ -144,7 +144,8 @@ class GraspController:
 
     def reset(self) -> None:
         """A reach begins: the next measurement's distance to the object is the reference of the normalized
-        distance that a residual policy's expert reads (a no-op for other policies)."""
+        distance that a residual policy's expert reads, and a history policy's past frames are forgotten (a
+        no-op for other policies)."""
         self._reference_distance = None
         self._history.clear()
 
