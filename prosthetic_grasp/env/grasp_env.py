@@ -96,8 +96,9 @@ class ProstheticGraspEnv(gym.Env):
     joint angles, hand position and quaternion, object position and quaternion; velocity = 11 joint
     velocities, hand linear and angular velocity, object linear and angular velocity; r_rel = object
     minus palm centre (m); closure h in [0, 1] is the largest normalized flexion of the proximal joints.
-    Beyond the paper, `obs_extra` appends elements to a state set (object_size: the object's half-width facing
-    the hand and its height, m) and `obs_history` K stacks K frames of it, newest first (K times the size).
+    Beyond the paper, `obs_extra` appends elements to a state set (object_size: the object's extent from its
+    centre towards the hand and its height, m) and `obs_history` K stacks K frames of it, newest first (K
+    times the size).
 
     ## Rewards
     Sparse: 1 at each step where the object's centre of mass is at least `lift_threshold` (12.5 cm)

@@ -17,7 +17,7 @@ def element_sizes(n_joints: int = PAPER_HAND_JOINTS) -> dict[str, int]:
         "abs_r_rel_xy": 1,  # |r_rel| projected on the table (m)
         "closure": 1,  # h: 0 fully open, 1 fully closed
         "normalized_distance": 1,  # d = |r_rel,xy| / |r_rel,xy| at reset (the expert's input)
-        "object_size": 2,  # the object's half-width facing the hand and its height (m): beyond the paper
+        "object_size": 2,  # the object's extent from its centre towards the hand and its height (m)
     }
 
 

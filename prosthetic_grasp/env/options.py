@@ -78,7 +78,7 @@ class EnvOptions:
     )  # fmt: skip
     obs_extra: str = option(
         "", "state sets: elements beyond the paper's appended to the set, joined by commas: object_size (the "
-        "object's half-width facing the hand and its height, m, what a palm camera could estimate); empty: none",
+        "object's extent from its centre towards the hand and its height, m: a palm camera's estimate); empty: none",
     )  # fmt: skip
     obs_history: int = option(
         1, "state sets: the observation holds this many frames of the set, newest first, obs_history_step control "
