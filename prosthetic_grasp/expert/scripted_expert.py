@@ -102,6 +102,7 @@ def member_index(values: dict[str, float]) -> int:
     """The index in FAMILY of the expert with `values` (the paper's values for what it leaves out)."""
     return FAMILY.index({**FAMILY[0], **values})
 
+
 _SOFT = {"gain": 2.0, "h_open": 0.0, "h_closed": 1.0, "critical_distance": 0.15}  # open, close fully, gently
 _FIRM = {"gain": 4.0, "h_open": 0.0, "h_closed": 1.0, "critical_distance": 0.15, "close_distance": 0.12}
 OBJECT_MEMBERS: dict[str, dict[str, float]] = {
