@@ -362,7 +362,8 @@ def _experiment_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="any other train config field for every trial, e.g. --set test_episodes=20")  # fmt: skip
     p.add_argument("--reuse", action="append", default=[], metavar="DIR",
-                   help="take finished trials of the same config from this sweep dir, e.g. runs/fig4a")  # fmt: skip
+                   help="take finished trials of the same config from this sweep dir, e.g. runs/fig4a (human-loso: "
+                        "also its oracle tables, where its world is the same)")  # fmt: skip
     p.add_argument("--report-only", action="store_true",
                    help="train nothing: write the table, summary and figure of the trials finished so far")  # fmt: skip
     p.set_defaults(func=_cmd_experiment)
@@ -400,6 +401,9 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     if report.reused:
         print(f"reused {len(report.reused)} finished trial(s) from {', '.join(args.reuse)}: {', '.join(report.reused)}")
+    for source in dict.fromkeys(report.oracle_from.values()):
+        subjects = [s for s, src in report.oracle_from.items() if src == source]
+        print(f"took the oracle tables of subject(s) {', '.join(subjects)} from {source} (the same world)")
     if report.finished < report.trials:
         print(f"{report.finished} of {report.trials} trials finished; the table and statistics cover those only")
     for setting, st in report.summary.items():

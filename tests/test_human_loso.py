@@ -10,7 +10,14 @@ import pytest
 from prosthetic_grasp.cli import main
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.rollout import run_episode
-from prosthetic_grasp.experiments.studies.human_loso import _member, _reach_seeds, make_trials
+from prosthetic_grasp.experiments.studies.human_loso import (
+    DEFAULT_BASE,
+    _member,
+    _reach_seeds,
+    make_trials,
+    study_options,
+    take_oracle_tables,
+)
 from prosthetic_grasp.experiments.studies.solvability import reach_env, reach_outcomes
 from prosthetic_grasp.experiments.training.config import make_config
 from prosthetic_grasp.expert import ScriptedExpert
@@ -60,8 +67,8 @@ def test_a_held_out_reach_is_tested_at_the_grasp_point_the_oracle_tried():
 
 def test_loso_on_a_lab_directory_reports_per_subject_and_resumes(lab, tmp_path, capsys):
     out = tmp_path / "loso"
-    argv = ["experiment", "human-loso", "--reaches", str(lab), "--seeds", "1", "--workers", "1", "--out", str(out),
-            *TINY]  # fmt: skip
+    study = ["experiment", "human-loso", "--reaches", str(lab), "--seeds", "1", "--workers", "1", *TINY]
+    argv = [*study, "--out", str(out)]
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "held-out subjects, mean success: learned" in printed
@@ -92,6 +99,32 @@ def test_loso_on_a_lab_directory_reports_per_subject_and_resumes(lab, tmp_path, 
     best = json.loads((out / "loso_best.json").read_text())
     assert best["checkpoint"] == "best" and best["complete"] and summary["checkpoint"] == "final"
     assert (out / "loso_best.md").exists() and (out / "loso_best.png").stat().st_size > 0
+    # A second study of the same world takes the trials and the oracle tables instead of redoing them.
+    again = tmp_path / "again"
+    assert main([*study, "--out", str(again), "--reuse", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "took the oracle tables of subject(s) 01, 02 from" in printed and "reused 2 finished trial(s)" in printed
+    for subject in ("01", "02"):
+        assert (again / "oracle" / f"{subject}.csv").read_text() == (out / "oracle" / f"{subject}.csv").read_text()
+
+
+def test_oracle_tables_are_taken_only_from_a_study_of_the_same_world(lab, tmp_path):
+    def study(name: str, **base: object) -> tuple[Path, EnvOptions]:
+        d = tmp_path / name
+        (d / "oracle").mkdir(parents=True)
+        base = {**DEFAULT_BASE, "reaches": str(lab), **base}
+        (d / "sweep.json").write_text(json.dumps({"experiment": "human-loso", "seeds": 1, "base": base}))
+        return d, study_options(base)
+
+    rigid, options = study("rigid")
+    (rigid / "oracle" / "01.csv").write_text("reach,subject\n01_fl_01,01\n")
+    compliant, _ = study("compliant", carry="compliant")
+    (compliant / "oracle" / "02.csv").write_text("reach,subject\n02_nr_03,02\n")
+    history, with_history = study("history", obs_history=2)  # the policy's view: the same tables
+    assert take_oracle_tables(history, with_history, [compliant, rigid]) == {"01": rigid}
+    assert (history / "oracle" / "01.csv").read_text() == (rigid / "oracle" / "01.csv").read_text()
+    assert not (history / "oracle" / "02.csv").exists()  # another carry: another world, built anew
+    assert take_oracle_tables(tmp_path / "fresh", options, [tmp_path / "not-a-study"]) == {}
 
 
 def test_loso_refuses_bad_requests_in_one_line(lab, tmp_path, capsys):

@@ -40,6 +40,7 @@ class ExperimentReport:
     summary: dict[str, Any] = field(default_factory=dict)
     files: list[Path] = field(default_factory=list)
     held_out: dict[str, Any] = field(default_factory=dict)  # human-loso: human_loso.loso_summary
+    oracle_from: dict[str, Path] = field(default_factory=dict)  # human-loso: oracle tables taken, by subject
 
 
 def _check_engine(engine: str, workers: int, address: str | None) -> None:
@@ -102,7 +103,8 @@ def run_experiment(
     Args:
         base: train config settings for every trial (a budget, `test_episodes`, environment options, ...).
         workers: trials at once (default: this machine's cores, half of them with collector=process).
-        reuse: other sweep directories whose finished trials of the same config are taken instead of retrained.
+        reuse: other sweep directories whose finished trials of the same config are taken instead of retrained
+            (human-loso: and their oracle tables, where their world is this study's).
         report_only: train nothing; write the results of the trials finished so far.
         checkpoint: human-loso: test each trial's final policy or its best checkpoint on the held-out subject
             (both can be asked of the same trials; each has its own files).
@@ -143,9 +145,10 @@ def run_experiment(
             sweeps.check_trained_trials(out, trials, base)
     except ValueError as exc:
         raise ExperimentError(str(exc)) from None
-    if name == human_loso.NAME and not report_only:
-        _build_oracle(out, study, workers, progress)
     report = ExperimentReport(out, trials=len(trials), finished=0)
+    if name == human_loso.NAME and not report_only:
+        report.oracle_from = human_loso.take_oracle_tables(out, study, sources)
+        _build_oracle(out, study, workers, progress)
     report.reused = sweeps.reuse_finished(out, trials, base, sources)
 
     finished = sum(sweeps.is_finished(out, t) for t in trials)

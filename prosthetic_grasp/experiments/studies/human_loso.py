@@ -138,6 +138,35 @@ def build_oracle(out: Path, options: EnvOptions, workers: int,
         atomic_write_csv(path, rows, TABLE_FIELDS)
 
 
+OBSERVATION_LAYOUT: tuple[str, ...] = ("obs_set", "obs_extra", "obs_history", "obs_history_step")
+"""Options that shape only the policy's observation: the expert family reads its own, so the tables ignore them."""
+
+
+def oracle_world(options: EnvOptions) -> dict[str, Any]:
+    """What an oracle table depends on: the study's world, whatever subjects it selects and the policy sees."""
+    return {k: v for k, v in options.replace(subjects="").as_dict().items() if k not in OBSERVATION_LAYOUT}
+
+
+def take_oracle_tables(out: Path, options: EnvOptions, sources: Sequence[Path]) -> dict[str, Path]:
+    """Copy into OUT/oracle the tables this study lacks from other human-loso studies (`--reuse`) of the same
+    world; returns {subject: source}. A source of another world, or not a human-loso study, gives nothing."""
+    missing = [s for s in study_subjects(options) if not (oracle_dir(out) / f"{s}.csv").exists()]
+    taken: dict[str, Path] = {}
+    world = oracle_world(options)
+    for source in sources:
+        try:
+            spec = json.loads((source / "sweep.json").read_text())
+            same = spec["experiment"] == NAME and oracle_world(study_options(spec["base"])) == world
+        except (OSError, ValueError, KeyError, LosoError):
+            same = False
+        for subject in missing if same else ():
+            table = oracle_dir(source) / f"{subject}.csv"
+            if subject not in taken and table.exists():
+                atomic_write_text(oracle_dir(out) / table.name, table.read_text())
+                taken[subject] = source
+    return taken
+
+
 def oracle_reaches(out: Path, options: EnvOptions) -> int:
     """How many reaches the oracle has still to try."""
     done = {p.stem for p in oracle_dir(out).glob("*.csv")}
