@@ -44,6 +44,8 @@ def test_the_stacked_frames_are_the_single_frame_worlds_past_observations():
     (["--obs-extra", "object_colour"], "unknown obs_extra element 'object_colour'; choose from object_size"),
     (["--obs-extra", "object_size,object_size"], "names an element twice"),
     (["--obs-extra", "object_size", "--obs-set", "O6"], "obs_set=O6 is the palm camera"),
+    (["--object-size-error", "0.1"], "object_size_error=0.1 blurs obs_extra object_size: add --obs-extra"),
+    (["--obs-extra", "object_size", "--object-size-error", "0.5"], "object_size_error=0.5 must be in [0, 0.3]"),
 ])  # fmt: skip
 def test_a_history_that_cannot_work_is_refused_in_one_line(argv, message, capsys, tmp_path):
     assert main(["train", "--episodes", "1", "--out", str(tmp_path / "run"), *argv]) == 2
@@ -100,3 +102,23 @@ def test_object_size_is_the_placed_items_width_and_height_after_the_set():
         assert sizes[name] == pytest.approx((diameter / 2, diameter))
     assert sizes["cracker_box"][1] == pytest.approx(CATALOGUE["cracker_box"].size[2])
     assert sizes["paper_cylinder"] == pytest.approx((0.025, 0.25))  # the paper's cylinder: 2.5 cm, 25 cm tall
+
+
+def test_object_size_as_an_estimate_errs_once_an_episode_and_nowhere_else():
+    items = "plum,apple,cracker_box,paper_cylinder"
+    exact = ProstheticGraspEnv(objects=items, obs_extra="object_size")
+    estimated = ProstheticGraspEnv(objects=items, obs_extra="object_size", object_size_error=0.1)
+    ratios = []
+    for seed in range(8):
+        truth, _ = exact.reset(seed=seed)
+        obs, _ = estimated.reset(seed=seed)
+        assert np.array_equal(obs[:52], truth[:52])  # the same world and set: only the size's reading differs
+        ratio = obs[52:] / truth[52:]
+        for _ in range(5):
+            truth, *_ = exact.step(np.array([0.5], dtype=np.float32))
+            obs, *_ = estimated.step(np.array([0.5], dtype=np.float32))
+            assert np.array_equal(obs[:52], truth[:52])
+            assert obs[52:] / truth[52:] == pytest.approx(ratio)  # the estimate's error lasts the episode
+        ratios.append(ratio)
+    errors = np.abs(np.array(ratios) - 1)
+    assert errors.max() <= 0.3 + 1e-6 and errors.min() > 0 and len({tuple(r) for r in ratios}) == 8

@@ -357,6 +357,10 @@ class ProstheticGraspEnv(gym.Env):
         placed = self._apply_world(world)
         self._rest_height = placed.rest_height
         self._object_size = (placed.radius, placed.height)
+        if self.options.object_size_error:  # an estimate's error, the same all episode (within 3 sd)
+            sd = self.options.object_size_error
+            error = np.clip(self._streams["object_size_error"].normal(0.0, sd, 2), -3 * sd, 3 * sd)
+            self._object_size = (placed.radius * (1 + error[0]), placed.height * (1 + error[1]))
         mujoco.mj_resetData(m, d)
         start, grasp, yaw = self._sample_reach(
             placed.radius - sc.OBJECT_RADIUS, world["lateral_offset"] or 0.0, placed.height

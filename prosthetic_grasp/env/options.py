@@ -80,6 +80,10 @@ class EnvOptions:
         "", "state sets: elements beyond the paper's appended to the set, joined by commas: object_size (the "
         "object's extent from its centre towards the hand and its height, m: a palm camera's estimate); empty: none",
     )  # fmt: skip
+    object_size_error: float = option(
+        0.0, "obs_extra object_size as an estimate: the standard deviation of its relative error, drawn once an "
+        "episode for each of its two numbers (0: exact)", unit="x", bounds=(0.0, 0.3),
+    )  # fmt: skip
     obs_history: int = option(
         1, "state sets: the observation holds this many frames of the set, newest first, obs_history_step control "
         "steps apart (1: the present only, the paper); a policy then sees how the reach has moved", bounds=(1, 16),
@@ -186,6 +190,9 @@ class EnvOptions:
         if self.obs_extra and self.obs_set in PIXEL_OBS_SETS:
             raise EnvOptionError(f"obs_extra={self.obs_extra!r} extends a state set; obs_set={self.obs_set} is the "
                                  "palm camera: use a state set (O0-O5) or leave obs_extra empty", option="obs_extra")
+        if self.object_size_error and "object_size" not in self.extra_elements():
+            raise EnvOptionError(f"object_size_error={self.object_size_error:g} blurs obs_extra object_size: add "
+                                 "--obs-extra object_size, or leave object_size_error at 0", option="object_size_error")
         if self.obs_history == 1 and self.obs_history_step != 1:
             raise EnvOptionError(f"obs_history_step={self.obs_history_step} needs obs_history > 1 (got 1)",
                                  option="obs_history_step")  # fmt: skip

@@ -138,7 +138,7 @@ def build_oracle(out: Path, options: EnvOptions, workers: int,
         atomic_write_csv(path, rows, TABLE_FIELDS)
 
 
-OBSERVATION_LAYOUT: tuple[str, ...] = ("obs_set", "obs_extra", "obs_history", "obs_history_step")
+OBSERVATION_LAYOUT: tuple[str, ...] = ("obs_set", "obs_extra", "object_size_error", "obs_history", "obs_history_step")
 """Options that shape only the policy's observation: the expert family reads its own, so the tables ignore them."""
 
 
