@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import json
 import math
-from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -79,7 +78,10 @@ class GraspController:
         self.frames: int = int(self.metadata.get("obs_history", 1))
         self._history_step = int(self.metadata.get("obs_history_step", 1))
         self.n_frame: int = self.n_obs // self.frames
-        self._history: deque[np.ndarray] = deque(maxlen=(self.frames - 1) * self._history_step + 1)
+        # the last (frames - 1) * step + 1 frames, a ring: row _newest is the latest (-1: none since reset)
+        self._history = np.empty(((self.frames - 1) * self._history_step + 1, self.n_frame), dtype=np.float64)
+        self._newest = -1
+        self._frame = np.empty(self.n_frame, dtype=np.float64)
         # A residual policy's expert (export.residual_metadata): its rule, and where its inputs lie in x.
         self.residual: dict | None = self.metadata.get("residual")
         self._reference_distance: float | None = None
@@ -147,19 +149,21 @@ class GraspController:
         distance that a residual policy's expert reads, and a history policy's past frames are forgotten (a
         no-op for other policies)."""
         self._reference_distance = None
-        self._history.clear()
+        self._newest = -1
 
     def _stack(self, frame: np.ndarray) -> None:
         """The graph's input: `frame`, then the frames obs_history_step, 2 obs_history_step, ... calls before it
         (at the start of a reach, `frame` again, as if the hand had rested there)."""
-        history = self._history
-        if not history:
-            history.extend([frame] * (history.maxlen or 1))
+        history, span = self._history, len(self._history)
+        if self._newest < 0:
+            history[:] = frame
+            self._newest = 0
         else:
-            history.append(frame)
+            self._newest = (self._newest + 1) % span
+            history[self._newest] = frame
         n = self.n_frame
         for i in range(self.frames):
-            self._input[0, i * n : (i + 1) * n] = history[-1 - i * self._history_step]
+            self._input[0, i * n : (i + 1) * n] = history[(self._newest - i * self._history_step) % span]
 
     def _expert_command(self, x: np.ndarray) -> np.float32:
         """The residual policy's scripted expert (eq. 5) on the measurement `x`."""
@@ -199,7 +203,7 @@ class GraspController:
                 f"got shape {np.shape(measurement)}"
             )
         x = self._input
-        frame = x[0] if self.frames == 1 else np.empty(self.n_frame)
+        frame = x[0] if self.frames == 1 else self._frame
         frame[:] = measurement
         if not math.isfinite(frame.sum()):  # NaN or inf anywhere makes the sum non-finite (the history keeps none)
             bad = np.flatnonzero(~np.isfinite(frame))
