@@ -130,8 +130,10 @@ def test_sweep_killed_with_sigkill_resumes_from_checkpoints_and_skips_finished(t
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers follow their parent on Linux")
-def test_workers_end_when_the_sweep_process_is_killed_alone(tmp_path):
-    """`kill PID` of the sweep (not its process group) must not leave workers training on."""
+@pytest.mark.parametrize("signal_name", ["SIGTERM", "SIGINT"])
+def test_workers_end_when_the_sweep_process_is_killed_alone(tmp_path, signal_name):
+    """`kill PID` (or `kill -INT PID`) of the sweep, not its process group, must neither leave workers training on
+    nor keep the sweep waiting for them."""
     import os
     import signal
     import subprocess
@@ -158,8 +160,8 @@ def test_workers_end_when_the_sweep_process_is_killed_alone(tmp_path):
 
     workers = children()
     assert workers, "the sweep started no workers"
-    os.kill(proc.pid, signal.SIGTERM)
-    proc.wait()
+    os.kill(proc.pid, getattr(signal, signal_name))
+    proc.wait(timeout=60)  # its trials of 100,000 frames would take far longer
     deadline = time.time() + 30
     while time.time() < deadline and any(Path(f"/proc/{pid}").exists() for pid in workers):
         time.sleep(0.2)
@@ -172,3 +174,15 @@ def _state(pid: int) -> str:
         return Path(f"/proc/{pid}/status").read_text().split("State:")[1].split("\n")[0].lower()
     except (OSError, IndexError):
         return "zombie"
+
+
+def test_a_failing_job_ends_the_pool_at_once():
+    """One job's error reaches the caller without waiting for the others (here: a minute's sleep each)."""
+    import time
+
+    from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
+
+    start = time.monotonic()
+    with pytest.raises(ValueError, match="non-negative"):
+        map_in_processes(time.sleep, [(60,), (-1,), (60,)], workers=2)
+    assert time.monotonic() - start < 45

@@ -5,7 +5,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any, TypeVar
 
@@ -44,6 +44,22 @@ def start_evaluation_worker() -> None:
     torch.set_num_threads(1)
 
 
+@contextlib.contextmanager
+def worker_pool(workers: int, initializer: Callable[[], None] = die_with_parent) -> Iterator[ProcessPoolExecutor]:
+    """A pool of `workers` spawned processes. Left normally, it waits for its jobs; left by an exception (a job's
+    error, or Ctrl-C / SIGINT to this process alone) it ends its workers at once and drops the queued jobs,
+    instead of waiting for every running one to finish (a trial can take an hour)."""
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=initializer)
+    try:
+        yield pool
+    except BaseException:
+        for process in list((getattr(pool, "_processes", None) or {}).values()):  # CPython's worker table
+            process.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
+
+
 def map_in_processes(
     function: Callable[..., R],
     jobs: Sequence[tuple[Any, ...]],
@@ -66,8 +82,7 @@ def map_in_processes(
         for index, job in enumerate(jobs):
             finish(index, function(*job))
     else:
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=ctx, initializer=start_evaluation_worker) as pool:
+        with worker_pool(min(workers, len(jobs)), start_evaluation_worker) as pool:
             futures = {pool.submit(function, *job): index for index, job in enumerate(jobs)}
             for future in as_completed(futures):
                 finish(futures[future], future.result())

@@ -10,18 +10,17 @@ from __future__ import annotations
 
 import csv
 import json
-import multiprocessing
 import os
 import shutil
 import traceback
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from prosthetic_grasp.experiments.atomic_files import atomic_write_csv, atomic_write_text
-from prosthetic_grasp.experiments.studies.process_pool import die_with_parent
+from prosthetic_grasp.experiments.studies.process_pool import worker_pool
 
 if TYPE_CHECKING:
     from prosthetic_grasp.experiments.training.config import TrainConfig
@@ -186,10 +185,7 @@ def run_local(
     results = [{"trial": t.name, "status": "skipped"} for t in trials if is_finished(out, t)]
     if not pending:
         return results
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(
-        max_workers=min(workers, len(pending)), mp_context=ctx, initializer=die_with_parent
-    ) as pool:
+    with worker_pool(min(workers, len(pending))) as pool:
         futures = {pool.submit(_worker, out, t, base) for t in pending}
         while futures:
             done, futures = wait(futures, return_when=FIRST_COMPLETED)
