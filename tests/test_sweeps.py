@@ -1,5 +1,6 @@
 """Figure sweeps on the local engine: table, figure, resume, failures."""
 
+import contextlib
 import csv
 import json
 import sys
@@ -161,12 +162,17 @@ def test_workers_end_when_the_sweep_process_is_killed_alone(tmp_path, signal_nam
     workers = children()
     assert workers, "the sweep started no workers"
     os.kill(proc.pid, getattr(signal, signal_name))
-    proc.wait(timeout=60)  # its trials of 100,000 frames would take far longer
-    deadline = time.time() + 30
-    while time.time() < deadline and any(Path(f"/proc/{pid}").exists() for pid in workers):
-        time.sleep(0.2)
-    alive = [pid for pid in workers if Path(f"/proc/{pid}").exists() and "zombie" not in _state(pid)]
-    assert not alive, f"workers {alive} outlived the sweep"
+    try:
+        proc.wait(timeout=60)  # its trials of 100,000 frames would take far longer
+        deadline = time.time() + 30
+        while time.time() < deadline and any(Path(f"/proc/{pid}").exists() for pid in workers):
+            time.sleep(0.2)
+        alive = [pid for pid in workers if Path(f"/proc/{pid}").exists() and "zombie" not in _state(pid)]
+        assert not alive, f"workers {alive} outlived the sweep"
+    finally:  # a failing check leaves nothing training on
+        for pid in [proc.pid, *workers]:
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
 
 
 def _state(pid: int) -> str:
