@@ -170,9 +170,12 @@ def test_workers_end_when_the_sweep_process_is_killed_alone(tmp_path, signal_nam
         alive = [pid for pid in workers if Path(f"/proc/{pid}").exists() and "zombie" not in _state(pid)]
         assert not alive, f"workers {alive} outlived the sweep"
     finally:  # a failing check leaves nothing training on
-        for pid in [proc.pid, *workers]:
-            with contextlib.suppress(OSError):
-                os.kill(pid, signal.SIGKILL)
+        if proc.poll() is None:
+            proc.kill()
+        for pid in workers:
+            if Path(f"/proc/{pid}").exists() and "zombie" not in _state(pid):
+                with contextlib.suppress(OSError):
+                    os.kill(pid, signal.SIGKILL)
 
 
 def _state(pid: int) -> str:
