@@ -36,6 +36,8 @@ OBJECT_RANDOMIZATION: tuple[str, ...] = ("object_radius", "object_height", "obje
 """Randomization options of the object: the catalogue (`objects`) sets them itself."""
 MIN_JERK_ONLY: tuple[str, ...] = ("transport_duration", "speed_profile", "lateral_offset")
 """Randomization options of the minimum-jerk model; a recorded reach brings its own."""
+OBSERVATION_LAYOUT: tuple[str, ...] = ("obs_set", "obs_extra", "object_size_error", "obs_history", "obs_history_step")
+"""Options that shape only the policy's state observation, not the world (the scripted experts read their own)."""
 
 
 class EnvOptionError(ValueError):

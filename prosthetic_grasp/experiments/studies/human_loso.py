@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError
-from prosthetic_grasp.env.options import EnvOptions
+from prosthetic_grasp.env.options import OBSERVATION_LAYOUT, EnvOptions
 from prosthetic_grasp.experiments.atomic_files import atomic_write_csv, atomic_write_text
 from prosthetic_grasp.experiments.rollout import OUTCOMES, Policy, run_episode
 from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
@@ -138,12 +138,9 @@ def build_oracle(out: Path, options: EnvOptions, workers: int,
         atomic_write_csv(path, rows, TABLE_FIELDS)
 
 
-OBSERVATION_LAYOUT: tuple[str, ...] = ("obs_set", "obs_extra", "object_size_error", "obs_history", "obs_history_step")
-"""Options that shape only the policy's observation: the expert family reads its own, so the tables ignore them."""
-
-
 def oracle_world(options: EnvOptions) -> dict[str, Any]:
-    """What an oracle table depends on: the study's world, whatever subjects it selects and the policy sees."""
+    """What an oracle table depends on: the study's world, whatever subjects it selects and the policy sees
+    (OBSERVATION_LAYOUT: the expert family reads its own)."""
     return {k: v for k, v in options.replace(subjects="").as_dict().items() if k not in OBSERVATION_LAYOUT}
 
 
