@@ -1,9 +1,30 @@
 """Shared test helpers. Rendering needs no MUJOCO_GL: the package chooses a headless backend itself."""
 
+import contextlib
+import os
+import signal
+import subprocess
+from collections.abc import Iterator
+
 import numpy as np
 import pytest
 
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+
+
+@contextlib.contextmanager
+def reaped(proc: subprocess.Popen, group: bool = False) -> Iterator[subprocess.Popen]:
+    """Kill `proc` (its whole process group when `group`, for a sweep and its workers) when the block is left,
+    so a failing check leaves nothing training on."""
+    try:
+        yield proc
+    finally:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            if group:
+                os.killpg(proc.pid, signal.SIGKILL)
+            elif proc.poll() is None:
+                proc.kill()
+        proc.wait()
 
 
 def rollout(env, policy, seed):

@@ -3,6 +3,7 @@
 import csv
 
 import pytest
+from conftest import reaped
 
 from prosthetic_grasp.cli import main
 from prosthetic_grasp.experiments.studies.sweeps import make_trials, trial_dir
@@ -53,22 +54,23 @@ def test_ray_sweep_killed_with_sigkill_resumes_from_checkpoints(tmp_path):
             "--out", str(out), *TINY_SET, "--set=checkpoint_every_epochs=1"]  # fmt: skip
     proc = subprocess.Popen([sys.executable, "-m", "prosthetic_grasp.cli", *args], stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
-    deadline = time.time() + 300
-    while time.time() < deadline and not list(out.glob("trials/*/checkpoints/ckpt_*.json")):
-        time.sleep(0.5)
-    assert list(out.glob("trials/*/checkpoints/ckpt_*.json")), "no checkpoint was written in time"
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
-    time.sleep(2)  # Ray's own processes notice that the driver died
-    saved = {}
-    for trial in make_trials("fig4a", 1):
-        metrics = trial_dir(out, trial) / "metrics.csv"
-        checkpointed = list((trial_dir(out, trial) / "checkpoints").glob("ckpt_*.json"))
-        saved[trial.name] = metrics.read_text().splitlines()[:2] if metrics.exists() and checkpointed else []
-    assert main(args) == 0
-    for trial in make_trials("fig4a", 1):
-        rows = (trial_dir(out, trial) / "metrics.csv").read_text().splitlines()
-        assert rows[-1].split(",")[1] == "1200"  # reached its budget
-        if len(saved[trial.name]) == 2:  # it had tested and checkpointed: resumed, so that row is kept
-            assert rows[:2] == saved[trial.name]
-    assert not list(out.glob("trials/*/checkpoints/*.tmp*"))
+    with reaped(proc, group=True):  # a failing check leaves no sweep behind
+        deadline = time.time() + 300
+        while time.time() < deadline and not list(out.glob("trials/*/checkpoints/ckpt_*.json")):
+            time.sleep(0.5)
+        assert list(out.glob("trials/*/checkpoints/ckpt_*.json")), "no checkpoint was written in time"
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        time.sleep(2)  # Ray's own processes notice that the driver died
+        saved = {}
+        for trial in make_trials("fig4a", 1):
+            metrics = trial_dir(out, trial) / "metrics.csv"
+            checkpointed = list((trial_dir(out, trial) / "checkpoints").glob("ckpt_*.json"))
+            saved[trial.name] = metrics.read_text().splitlines()[:2] if metrics.exists() and checkpointed else []
+        assert main(args) == 0
+        for trial in make_trials("fig4a", 1):
+            rows = (trial_dir(out, trial) / "metrics.csv").read_text().splitlines()
+            assert rows[-1].split(",")[1] == "1200"  # reached its budget
+            if len(saved[trial.name]) == 2:  # it had tested and checkpointed: resumed, so that row is kept
+                assert rows[:2] == saved[trial.name]
+        assert not list(out.glob("trials/*/checkpoints/*.tmp*"))

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import reaped
 
 from prosthetic_grasp.cli import main
 from prosthetic_grasp.experiments.studies.process_pool import default_workers
@@ -107,27 +108,28 @@ def test_sweep_killed_with_sigkill_resumes_from_checkpoints_and_skips_finished(t
     cmd = [sys.executable, "-m", "prosthetic_grasp.cli", "experiment", "fig4a", "--seeds", "1", "--workers", "2",
            "--frames", "1200", "--out", str(out), *TINY_SET, "--set=checkpoint_every_epochs=1"]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    deadline = time.time() + 300
-    checkpoints = []
-    while time.time() < deadline and not checkpoints:
-        time.sleep(0.5)
-        checkpoints = list(out.glob("trials/*/checkpoints/ckpt_*.json"))
-    assert checkpoints, "no checkpoint was written in time"
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
-    saved = {}
-    for trial in make_trials("fig4a", 1):
-        metrics = trial_dir(out, trial) / "metrics.csv"
-        checkpointed = list((trial_dir(out, trial) / "checkpoints").glob("ckpt_*.json"))
-        saved[trial.name] = metrics.read_text().splitlines()[:2] if metrics.exists() and checkpointed else []
-    assert main(["experiment", "fig4a", "--seeds", "1", "--workers", "2", "--frames", "1200", "--out", str(out),
-                 *TINY_SET, "--set=checkpoint_every_epochs=1"]) == 0  # fmt: skip
-    for trial in make_trials("fig4a", 1):
-        rows = (trial_dir(out, trial) / "metrics.csv").read_text().splitlines()
-        assert rows[-1].split(",")[1] == "1200"  # reached its budget
-        if len(saved[trial.name]) == 2:  # it had tested and checkpointed: resumed, so that row (and wall time) is kept
-            assert rows[:2] == saved[trial.name]
-    assert not list(out.glob("trials/*/checkpoints/*.tmp*"))
+    with reaped(proc, group=True):  # a failing check leaves no sweep behind
+        deadline = time.time() + 300
+        checkpoints = []
+        while time.time() < deadline and not checkpoints:
+            time.sleep(0.5)
+            checkpoints = list(out.glob("trials/*/checkpoints/ckpt_*.json"))
+        assert checkpoints, "no checkpoint was written in time"
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        saved = {}
+        for trial in make_trials("fig4a", 1):
+            metrics = trial_dir(out, trial) / "metrics.csv"
+            checkpointed = list((trial_dir(out, trial) / "checkpoints").glob("ckpt_*.json"))
+            saved[trial.name] = metrics.read_text().splitlines()[:2] if metrics.exists() and checkpointed else []
+        assert main(["experiment", "fig4a", "--seeds", "1", "--workers", "2", "--frames", "1200", "--out", str(out),
+                     *TINY_SET, "--set=checkpoint_every_epochs=1"]) == 0  # fmt: skip
+        for trial in make_trials("fig4a", 1):
+            rows = (trial_dir(out, trial) / "metrics.csv").read_text().splitlines()
+            assert rows[-1].split(",")[1] == "1200"  # reached its budget
+            if len(saved[trial.name]) == 2:  # tested and checkpointed: resumed, that row (and wall time) kept
+                assert rows[:2] == saved[trial.name]
+        assert not list(out.glob("trials/*/checkpoints/*.tmp*"))
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers follow their parent on Linux")

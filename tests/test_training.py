@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from conftest import reaped
 
 from prosthetic_grasp.cli import main
 from prosthetic_grasp.experiments.training.checkpoint import list_checkpoints, load_checkpoint
@@ -162,20 +163,21 @@ def test_training_process_killed_at_a_random_moment_resumes_and_matches(tmp_path
     subprocess.run([*cmd, "--out", str(reference)], check=True, env=env, capture_output=True)
     run = tmp_path / "killed"
     proc = subprocess.Popen([*cmd, "--out", str(run)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 60
-    while not (run / "config.json").exists() and time.time() < deadline:
-        time.sleep(0.05)
-    time.sleep(random.Random(os.getpid()).uniform(0.0, 4.0))  # somewhere inside the run
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    for ckpt in list_checkpoints(run):  # whatever survived is valid, or it is skipped with a warning
-        if ckpt.with_suffix(".json").exists():
-            load_checkpoint(ckpt)
-    resume = [sys.executable, "-m", "prosthetic_grasp.cli", "train", "--no-progress", "--resume", str(run)]
-    done = subprocess.run(resume, env=env, capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
-    assert torch.equal(_policy_file_params(reference / "policy.pt"), _policy_file_params(run / "policy.pt"))
-    assert not [p for p in run.rglob(".*") if p.is_file()]  # no half-written temporary files left
+    with reaped(proc):  # a failing check leaves no training behind
+        deadline = time.time() + 60
+        while not (run / "config.json").exists() and time.time() < deadline:
+            time.sleep(0.05)
+        time.sleep(random.Random(os.getpid()).uniform(0.0, 4.0))  # somewhere inside the run
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        for ckpt in list_checkpoints(run):  # whatever survived is valid, or it is skipped with a warning
+            if ckpt.with_suffix(".json").exists():
+                load_checkpoint(ckpt)
+        resume = [sys.executable, "-m", "prosthetic_grasp.cli", "train", "--no-progress", "--resume", str(run)]
+        done = subprocess.run(resume, env=env, capture_output=True, text=True)
+        assert done.returncode == 0, done.stderr
+        assert torch.equal(_policy_file_params(reference / "policy.pt"), _policy_file_params(run / "policy.pt"))
+        assert not [p for p in run.rglob(".*") if p.is_file()]  # no half-written temporary files left
 
 
 @pytest.mark.parametrize(
