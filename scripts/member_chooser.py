@@ -9,14 +9,15 @@ Causal features are measured on the recording up to the first sample within `--d
 position at `reached` (the expert's closing distance is 12 cm): time since the start, speed there, its peak
 and its mean over the last 0.2 s, acceleration, path length over straight distance, distance at the start,
 vertical speed, and the start style. The ending features are the lift's delay after `reached` and the
-overshoot past it in the next 30 samples, which no controller can see in time: a check that the chooser can use
-features that matter. `--offset` adds the episode's grasp-point offset in the table plane (where the reach's
+overshoot past it in the next 30 samples, which no controller can see in time: whether even they would tell the
+member. `--offset` adds the episode's grasp-point offset in the table plane (where the reach's
 aim misses the object, which the approach shows), drawn as `prosthetic-grasp solvable` drew it.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -96,6 +97,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--offset", action="store_true", help="add the episode's grasp-point offset")
     parser.add_argument("--seed", type=int, default=GRASP_POINT_SEED, help="the table's --seed (reach i: seed + i)")
     args = parser.parse_args(argv)
+    if not args.table.is_file():
+        print(f"error: {args.table} is not a file; write it with 'prosthetic-grasp solvable --out {args.table}'",
+              file=sys.stderr)  # fmt: skip
+        return 2
     rows = read_table(args.table)
     reaches = {r.name: r for r in load_reaches()}
     successes = member_success(rows)
