@@ -113,8 +113,9 @@ def main(argv: list[str] | None = None) -> int:
         features.append(causal + ending + (grasp_offset(row["reach"], args.seed + i) if args.offset else []))
     print(f"features: {args.features}" + (f" (up to {args.distance * 100:g} cm)" if args.features != "ending" else "")
           + (" and the grasp-point offset" if args.offset else ""))
+    matrix = np.array(features, float)
     for k in (int(v) for v in args.k.split(",")):
-        result = choose(np.array(features, float), successes, subjects, k)
+        result = choose(matrix, successes, subjects, k)
         folds = " ".join(f"{s} {v[0]:.0%}/{v[1]:.0%}" for s, v in result.items())
         mean = np.mean(list(result.values()), axis=0)
         print(f"k {k}: chooser {mean[0]:.1%}, fixed member {mean[1]:.1%}, oracle {mean[2]:.1%} | per subject, "
