@@ -10,7 +10,7 @@ import pytest
 
 from prosthetic_grasp.cli import main
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
-from prosthetic_grasp.env.objects import CATALOGUE, SIZE_LIMITS, YCB_ITEMS, check_item, parse_objects
+from prosthetic_grasp.env.objects import CATALOGUE, SIZE_LIMITS, YCB_ITEMS, check_item, object_draw, parse_objects
 from prosthetic_grasp.env.options import EnvOptionError, EnvOptions
 from prosthetic_grasp.experiments.rollout import run_episode
 from prosthetic_grasp.expert import ScriptedExpert
@@ -48,6 +48,16 @@ def test_each_reset_draws_an_item_that_rests_on_the_table_as_catalogued():
     assert len(seen) >= 12 and len(turns) > 10  # many items, boxes and mugs at many yaws
     again = ProstheticGraspEnv(objects="ycb")
     assert again.reset(seed=7)[1]["world"] == env.reset(seed=7)[1]["world"]  # the draw follows the seed
+
+
+def test_a_weight_draws_an_item_more_often_and_weight_one_changes_nothing():
+    assert object_draw("plum:3,ycb,plum") == (("plum", 3), *((n, 1) for n in YCB_ITEMS if n != "plum"))
+    assert parse_objects("ycb,paper_cylinder:5") == parse_objects("ycb,paper_cylinder")  # each item once
+    plain, ones = ProstheticGraspEnv(objects="ycb,paper_cylinder"), ProstheticGraspEnv(objects="ycb:1,paper_cylinder:1")
+    assert [plain.reset(seed=s)[1]["world"] for s in range(10)] == [ones.reset(seed=s)[1]["world"] for s in range(10)]
+    weighted = ProstheticGraspEnv(objects="ycb,paper_cylinder:5")  # 5 of 25: a fifth of the resets
+    cylinders = sum(weighted.reset(seed=s)[1]["world"]["object"] == "paper_cylinder" for s in range(300))
+    assert 40 <= cylinders <= 80  # binomial(300, 0.2): mean 60, sd 7
 
 
 def test_the_expert_grasps_a_soup_can_and_a_tennis_ball():
@@ -90,6 +100,8 @@ def test_a_randomized_friction_now_governs_the_objects_contacts():
     [
         ({"objects": "teapot"}, "unknown object 'teapot'; choose ycb or from: chips_can"),
         ({"objects": ","}, "names no object"),
+        ({"objects": "ycb,paper_cylinder:0"}, "the weight after ':' must be an integer from 1 to 100"),
+        ({"objects": "plum:two"}, "the weight after ':' must be an integer from 1 to 100"),
         ({"objects": "mug", "randomization": {"object_radius": (0.02, 0.03)}}, "cannot be combined"),
     ],
 )

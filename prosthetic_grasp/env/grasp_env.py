@@ -189,7 +189,7 @@ class ProstheticGraspEnv(gym.Env):
 
         self.hand: HandSpec = load_hand(options.hand)
         self._sizes = element_sizes(self.hand.n_joints)
-        self._catalogue: tuple[CatalogueItem, ...] = options.catalogue()
+        self._catalogue: tuple[CatalogueItem, ...] = options.object_draw()  # (repeated by weight)
         self.model = self._build_model()
         self.data = mujoco.MjData(self.model)
         cameras = [self.model.camera(i).name for i in range(self.model.ncam)]

@@ -9,10 +9,11 @@ each is a solid of uniform density with the item's mass. Friction is a coefficie
 and the table.
 
 With `objects` set (EnvOptions: "ycb", names, or both, e.g. "ycb,paper_cylinder"), each reset draws one item
-uniformly and, for items that have a front (boxes, bottles, the mug, the banana), a yaw uniform in [0, 2 pi)
-about the vertical relative to the hand's approach; items without one rest unturned, as the paper's cylinder
-does. The paper's cylinder stays the default object (objects="") and its world is untouched; `paper_cylinder`
-is the same cylinder as an item (its episodes match the paper world's within 2e-6), so a mix can hold it.
+uniformly (or by weights, "ycb,paper_cylinder:5") and, for items that have a front (boxes, bottles, the mug, the
+banana), a yaw uniform in [0, 2 pi) about the vertical relative to the hand's approach; items without one rest
+unturned, as the paper's cylinder does. The paper's cylinder stays the default object (objects="") and its world is
+untouched; `paper_cylinder` is the same cylinder as an item (its episodes match the paper world's within 2e-6), so
+a mix can hold it.
 Needs no task: only the model.
 """
 
@@ -135,22 +136,41 @@ def check_item(item: CatalogueItem) -> None:
                              f"[{low:g}, {high:g}] {unit}")  # fmt: skip
 
 
-def parse_objects(text: str) -> tuple[str, ...]:
-    """The item names of an `objects` option: "" (none: the paper's cylinder as the scene holds it), or names
-    joined by commas, where "ycb" stands for all YCB items (e.g. "ycb,paper_cylinder"); ValueError naming the
-    problem and the choices."""
+MAX_DRAW_WEIGHT: int = 100
+"""The largest weight `NAME:K` may give an item in an `objects` draw."""
+
+
+def object_draw(text: str) -> tuple[tuple[str, int], ...]:
+    """The items of an `objects` option with their weights in the draw: "" (none: the paper's cylinder as the
+    scene holds it), or names joined by commas, where "ycb" stands for all YCB items and `NAME:K` (K an integer
+    1-100) draws that name K times as often as a weight-1 item (e.g. "ycb,paper_cylinder:5"). An item named
+    twice keeps its first place and its largest weight. ValueError naming the problem and the choices."""
     if not text:
         return ()
-    names = [n.strip() for n in text.split(",")]
-    if not any(names):
+    tokens = [n.strip() for n in text.split(",")]
+    if not any(tokens):
         raise ValueError(f"objects={text!r} names no object; give ycb or names from: {', '.join(CATALOGUE)}")
-    for name in names:
+    weights: dict[str, int] = {}
+    for token in tokens:
+        name, _, count = token.partition(":")
+        name = name.strip()
         if name not in CATALOGUE and name != "ycb":
             raise ValueError(f"unknown object {name!r}; choose ycb or from: {', '.join(CATALOGUE)}")
-    expanded = [item for name in names for item in (YCB_ITEMS if name == "ycb" else (name,))]
-    for name in expanded:
-        check_item(CATALOGUE[name])
-    return tuple(dict.fromkeys(expanded))  # (a repeated name counts once)
+        weight = 1
+        if count:
+            if not (count.strip().isdigit() and 1 <= int(count) <= MAX_DRAW_WEIGHT):
+                raise ValueError(f"object {token!r}: the weight after ':' must be an integer from 1 to "
+                                 f"{MAX_DRAW_WEIGHT}, e.g. paper_cylinder:5")  # fmt: skip
+            weight = int(count)
+        for item in YCB_ITEMS if name == "ycb" else (name,):
+            check_item(CATALOGUE[item])
+            weights[item] = max(weight, weights.get(item, 0))
+    return tuple(weights.items())
+
+
+def parse_objects(text: str) -> tuple[str, ...]:
+    """The item names of an `objects` option (object_draw without the weights), each once."""
+    return tuple(name for name, _ in object_draw(text))
 
 
 for _item in CATALOGUE.values():

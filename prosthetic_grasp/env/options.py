@@ -17,7 +17,7 @@ from typing import Any
 from prosthetic_grasp.env.carry import CARRIES, ArmImpedance
 from prosthetic_grasp.env.hands import HandError, load_hand
 from prosthetic_grasp.env.human_reaches import HumanReach, ReachDataError, load_reaches, select_reaches
-from prosthetic_grasp.env.objects import CATALOGUE, CatalogueItem, parse_objects
+from prosthetic_grasp.env.objects import CATALOGUE, CatalogueItem, object_draw, parse_objects
 from prosthetic_grasp.env.observations import EXTRA_ELEMENTS, IMAGE_CHANNELS, OBS_SET_NAMES, PIXEL_OBS_SETS
 from prosthetic_grasp.env.randomization import DomainRandomization
 from prosthetic_grasp.env.reach_replay import DEFAULT_TIME_STRETCH
@@ -136,7 +136,8 @@ class EnvOptions:
     objects: str = option(
         "", "objects of daily life: empty (the paper's cylinder), ycb (every YCB item of the catalogue) or names "
         "joined by commas, e.g. tomato_soup_can,mug or ycb,paper_cylinder (prosthetic-grasp objects lists them); "
-        "one is drawn at each reset",
+        "one is drawn at each reset, uniformly or by weights NAME:K (ycb,paper_cylinder:5 draws the cylinder 5 "
+        "times as often as each YCB item)",
     )  # fmt: skip
     randomization: str = option(
         "", 'domain randomization: empty (off, the paper), a preset (moderate) or JSON {"object_mass": [0.2, 1]}'
@@ -268,8 +269,13 @@ class EnvOptions:
         return ArmImpedance(**{name.removeprefix("carry_"): getattr(self, name) for name in ARM_IMPEDANCE})
 
     def catalogue(self) -> tuple[CatalogueItem, ...]:
-        """The items a reset may draw (empty: the paper's cylinder)."""
+        """The items a reset may draw, each once (empty: the paper's cylinder)."""
         return tuple(CATALOGUE[name] for name in parse_objects(self.objects))
+
+    def object_draw(self) -> tuple[CatalogueItem, ...]:
+        """The items a reset draws from uniformly: each repeated by its weight (`NAME:K`), catalogue() when none
+        is weighted."""
+        return tuple(CATALOGUE[name] for name, weight in object_draw(self.objects) for _ in range(weight))
 
     def human_reaches(self) -> tuple[HumanReach, ...]:
         """The recorded reaches a reset may draw (empty for the minimum-jerk model)."""
