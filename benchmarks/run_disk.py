@@ -17,8 +17,8 @@ import sys
 import time
 from pathlib import Path
 
-from prosthetic_grasp.experiments.studies.cleaning import disk_usage
 from prosthetic_grasp.experiments.training.checkpoint import CHECKPOINT_DIR, SEGMENT_DIR, list_checkpoints
+from prosthetic_grasp.experiments.training.cleaning import disk_usage
 from prosthetic_grasp.experiments.training.config import make_config
 from prosthetic_grasp.experiments.training.trainer import start_run
 

@@ -20,8 +20,9 @@ import torch
 from torch import nn
 
 from prosthetic_grasp.agent.replay_buffer import Batch
-from prosthetic_grasp.agent.sac import SAC, SACSettings
-from prosthetic_grasp.experiments.training.config import bf16_supported
+from prosthetic_grasp.agent.sac import SAC
+from prosthetic_grasp.experiments.training.config import bf16_supported, make_config
+from prosthetic_grasp.experiments.training.trainer import sac_settings
 
 sys.path.insert(0, str(Path(__file__).parent))
 from machine import describe_machine  # noqa: E402
@@ -76,7 +77,7 @@ def bare_loop(steps: int, batch: Batch) -> float:
 
 
 def ours(steps: int, batch: Batch, twin: bool, bf16: bool = False) -> float:
-    agent = SAC(N_OBS, N_ACT, SACSettings(reward_scale=5.0, twin_q=twin, learn_alpha=twin, bf16=bf16))
+    agent = SAC(N_OBS, N_ACT, sac_settings(make_config(twin_q=twin, learn_alpha=twin, bf16=bf16)))  # 2 x 256
     for _ in range(20):
         agent.update(batch)
     t0 = time.perf_counter()

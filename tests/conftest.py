@@ -91,7 +91,7 @@ def random_residual_policy(obs_set: str = "O0", expert: str = "reach", seed: int
     env = make_env(config)
     n_obs = env.observation_space.shape[0]
     torch.manual_seed(seed)
-    policy = TanhGaussianPolicy(n_obs, 1, hidden=32)
+    policy = TanhGaussianPolicy(n_obs, 1, hidden=32, layers=2)
     for p in policy.parameters():
         p.data.normal_(0.0, 0.3)
     norm = ObservationNormalizer(n_obs)
@@ -117,3 +117,13 @@ def pytest_collection_modifyitems(config, items):
     """The tests that start processes of their own (one xdist group, run one after another on one worker) go
     first, so that with `-n 2` the other worker's many short tests fill the time beside them (longest first)."""
     items.sort(key=lambda item: item.get_closest_marker("xdist_group") is None)
+
+
+def sac_settings(**changes):
+    """The paper preset's update settings (`sac_settings` of its config, one action) with `changes` on top."""
+    import dataclasses
+
+    from prosthetic_grasp.experiments.training.config import make_config
+    from prosthetic_grasp.experiments.training.trainer import sac_settings as from_config
+
+    return dataclasses.replace(from_config(make_config()), **changes)

@@ -22,6 +22,8 @@ ALLOWED: dict[str, set[str]] = {
     "experiments.training": _TRAINING,
     "experiments.studies": _TRAINING | {"experiments.studies"},
     "experiments.deployment": {"agent", "runtime", SHARED, "experiments.training", "experiments.deployment"},
+    "cli": {"agent", "env", "expert", "runtime", "system_info", "cli", SHARED, "experiments.datasets",
+            "experiments.training", "experiments.studies", "experiments.deployment"},  # the top: it wires the parts
 }
 
 
@@ -56,8 +58,7 @@ def imported_parts(path: Path) -> set[tuple[str, int]]:
     return found
 
 
-MODULES = sorted(p for p in PACKAGE.rglob("*.py") if p.name != "cli.py" and p.parent != PACKAGE or
-                 p.name in ("runtime.py", "system_info.py"))  # fmt: skip
+MODULES = sorted(p for p in PACKAGE.rglob("*.py") if p.parent != PACKAGE or p.name in ("runtime.py", "system_info.py"))
 
 
 @pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(PACKAGE)))

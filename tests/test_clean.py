@@ -6,8 +6,8 @@ import shutil
 from test_training import TINY_FLAGS
 
 from prosthetic_grasp.cli import main
-from prosthetic_grasp.experiments.studies.cleaning import disk_usage
-from prosthetic_grasp.experiments.training.trainer import lock_run_dir
+from prosthetic_grasp.experiments.training.cleaning import disk_usage
+from prosthetic_grasp.experiments.training.run_dir import lock_run_dir
 
 
 def _finished_run(path):

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from prosthetic_grasp.cli import build_parser, main
-from prosthetic_grasp.cli_flags import add_flags, flag_name, given_values, parse_setting
+from prosthetic_grasp.cli.flags import add_flags, flag_name, given_values, parse_setting
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.studies.experiment import ExperimentError, run_experiment
 from prosthetic_grasp.experiments.training.config import TrainConfig

@@ -32,7 +32,7 @@ SMALL_IMAGE = {"image_size": 32}
 def teacher_dir(tmp_path_factory):
     """A run directory with an O5 state policy (random weights: a teacher that commands something)."""
     torch.manual_seed(0)
-    policy = TanhGaussianPolicy(obs_set_size("O5"), 1)
+    policy = TanhGaussianPolicy(obs_set_size("O5"), 1, hidden=256, layers=2)
     norm = ObservationNormalizer(obs_set_size("O5"), enabled=False)
     d = tmp_path_factory.mktemp("teacher")
     config = TrainConfig(env=EnvOptions(obs_set="O5")).as_dict()
@@ -189,7 +189,7 @@ def test_the_exported_student_runs_on_the_controller_as_in_python(teacher_dir, t
 
 
 def test_a_distillation_in_use_is_refused(teacher_dir, tmp_path, capsys):
-    from prosthetic_grasp.experiments.training.trainer import lock_run_dir
+    from prosthetic_grasp.experiments.training.run_dir import lock_run_dir
 
     out = tmp_path / "busy"
     held = lock_run_dir(out, "pid 1 (distill)")

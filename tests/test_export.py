@@ -36,7 +36,7 @@ def run_dir(tmp_path_factory):
     """A run directory holding a policy with non-trivial weights and fitted normalization."""
     torch.manual_seed(0)
     obs = _observations()
-    policy = TanhGaussianPolicy(obs.shape[1], 1)
+    policy = TanhGaussianPolicy(obs.shape[1], 1, hidden=256, layers=2)
     for p in policy.parameters():
         p.data.normal_(0.0, 0.2)
     norm = ObservationNormalizer(obs.shape[1])

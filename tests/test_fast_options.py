@@ -6,9 +6,9 @@ import itertools
 import numpy as np
 import pytest
 import torch
-from conftest import make_batch
+from conftest import make_batch, sac_settings
 
-from prosthetic_grasp.agent.sac import SAC, SACSettings, q_filter
+from prosthetic_grasp.agent.sac import SAC, q_filter
 from prosthetic_grasp.cli import main
 from prosthetic_grasp.experiments.training import config as config_module
 from prosthetic_grasp.experiments.training.config import make_config
@@ -22,9 +22,9 @@ def _batch(n=16, n_obs=3, seed=0, n_expert=6):
 @pytest.mark.parametrize("twin_q,bc", list(itertools.product([False, True], repeat=2)))
 def test_layer_norm_and_bc_are_where_the_paper_update_adds_them(twin_q, bc):
     torch.manual_seed(0)
-    plain = SAC(3, 1, SACSettings(hidden=16, layers=2, twin_q=twin_q), seed=3)
+    plain = SAC(3, 1, sac_settings(hidden=16, layers=2, twin_q=twin_q), seed=3)
     torch.manual_seed(0)
-    agent = SAC(3, 1, SACSettings(hidden=16, layers=2, twin_q=twin_q, critic_layer_norm=True,
+    agent = SAC(3, 1, sac_settings(hidden=16, layers=2, twin_q=twin_q, critic_layer_norm=True,
                                   bc_weight=2.0 if bc else 0.0), seed=3)  # fmt: skip
     # LayerNorm sits in every hidden layer of V, its target and Q, never in the policy; no new parameters.
     for net in (agent.value.net, agent.value_target.net, *agent.q.critics):
@@ -40,7 +40,7 @@ def test_layer_norm_and_bc_are_where_the_paper_update_adds_them(twin_q, bc):
 
 
 def test_q_filter_clones_only_expert_samples_that_q_prefers():
-    agent = SAC(3, 1, SACSettings(hidden=16, layers=2, bc_weight=1.0), seed=0)
+    agent = SAC(3, 1, sac_settings(hidden=16, layers=2, bc_weight=1.0), seed=0)
     for i in range(5):
         agent.update(_batch(seed=i))
     assert float(agent.losses(_batch(seed=20, n_expert=0))["loss_bc"].detach()) == 0.0
@@ -68,9 +68,9 @@ def test_q_filter_clones_only_expert_samples_that_q_prefers():
 def test_bf16_gradients_stay_close_to_float32():
     kwargs = dict(hidden=64, layers=2, reward_scale=5.0, twin_q=True)
     torch.manual_seed(0)  # the networks' initialization draws from the global generator
-    exact = SAC(8, 1, SACSettings(**kwargs), seed=1)
+    exact = SAC(8, 1, sac_settings(**kwargs), seed=1)
     torch.manual_seed(0)
-    low = SAC(8, 1, SACSettings(bf16=True, **kwargs), seed=1)
+    low = SAC(8, 1, sac_settings(bf16=True, **kwargs), seed=1)
     batch = _batch(n=64, n_obs=8, seed=3)
     l32, l16 = exact.losses(batch), low.losses(batch)
     total = lambda losses: losses["loss_v"] + losses["loss_q"] + losses["loss_pi"]  # noqa: E731

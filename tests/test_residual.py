@@ -97,7 +97,7 @@ def test_a_demonstrator_needs_residual_and_a_known_expert():
 def test_a_residual_policy_of_zero_corrections_is_its_expert():
     config = make_config(residual=True, expert="reach")
     env = make_env(config)
-    policy = TanhGaussianPolicy(env.observation_space.shape[0], 1, hidden=32)
+    policy = TanhGaussianPolicy(env.observation_space.shape[0], 1, hidden=32, layers=2)
     for p in policy.parameters():
         p.data.zero_()  # mean 0: tanh(0) = 0, no correction
     payload = policy_payload(policy.state_dict(), ObservationNormalizer(env.observation_space.shape[0]),

@@ -6,9 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from conftest import make_batch
+from conftest import make_batch, sac_settings
 
-from prosthetic_grasp.agent.sac import SAC, SACSettings, TrainingDivergedError
+from prosthetic_grasp.agent.sac import SAC, TrainingDivergedError
 
 _batch = make_batch
 
@@ -26,7 +26,7 @@ def _np_mlp(net, x):
 @pytest.mark.parametrize("reward_scale", [1.0, 5.0])
 def test_losses_equal_hand_computed_values(reward_scale):
     torch.manual_seed(0)
-    sac = SAC(3, 1, SACSettings(hidden=4, layers=1, reward_scale=reward_scale, gamma=0.9))
+    sac = SAC(3, 1, sac_settings(hidden=4, layers=1, reward_scale=reward_scale, gamma=0.9))
     batch = _batch()
     sac.generator.manual_seed(123)
     losses = sac.losses(batch)
@@ -54,7 +54,7 @@ def test_losses_equal_hand_computed_values(reward_scale):
 
 def test_termination_stops_bootstrapping_but_truncation_does_not():
     torch.manual_seed(0)
-    sac = SAC(3, 1, SACSettings(hidden=8, layers=1))
+    sac = SAC(3, 1, sac_settings(hidden=8, layers=1))
     with torch.no_grad():
         for p in sac.value_target.parameters():
             p.zero_()
@@ -68,7 +68,7 @@ def test_termination_stops_bootstrapping_but_truncation_does_not():
 
 def test_update_moves_each_network_and_polyak_averages_the_target():
     torch.manual_seed(0)
-    sac = SAC(3, 1, SACSettings(hidden=8, layers=1, tau=0.25))
+    sac = SAC(3, 1, sac_settings(hidden=8, layers=1, tau=0.25))
     before = {k: [p.detach().clone() for p in getattr(sac, k).parameters()] for k in ("value", "q", "policy")}
     target_before = [p.detach().clone() for p in sac.value_target.parameters()]
     sac.update(_batch())
@@ -80,7 +80,7 @@ def test_update_moves_each_network_and_polyak_averages_the_target():
 
 def test_policy_loss_does_not_change_q():
     torch.manual_seed(0)
-    sac = SAC(3, 1, SACSettings(hidden=8, layers=1))
+    sac = SAC(3, 1, sac_settings(hidden=8, layers=1))
     losses = sac.losses(_batch())
     grads = torch.autograd.grad(losses["loss_pi"], list(sac.q.parameters()), allow_unused=True)
     assert all(g is None for g in grads)
@@ -89,7 +89,7 @@ def test_policy_loss_does_not_change_q():
 @pytest.mark.parametrize("twin_q,learn_alpha", [(True, False), (True, True), (False, True)])
 def test_modern_variants_update_and_learn_alpha(twin_q, learn_alpha):
     torch.manual_seed(0)
-    sac = SAC(3, 1, SACSettings(hidden=8, layers=1, twin_q=twin_q, learn_alpha=learn_alpha))
+    sac = SAC(3, 1, sac_settings(hidden=8, layers=1, twin_q=twin_q, learn_alpha=learn_alpha))
     assert len(sac.q.critics) == (2 if twin_q else 1)
     out = sac.update(_batch())
     assert all(math.isfinite(v) for v in out.values())
@@ -97,17 +97,17 @@ def test_modern_variants_update_and_learn_alpha(twin_q, learn_alpha):
 
 
 def test_non_finite_loss_raises_a_named_error():
-    sac = SAC(3, 1, SACSettings(hidden=8, layers=1))
+    sac = SAC(3, 1, sac_settings(hidden=8, layers=1))
     batch = _batch()._replace(reward=np.full(4, np.nan, np.float32))
     with pytest.raises(TrainingDivergedError, match="non-finite"):
         sac.update(batch)
 
 
 def test_state_dict_round_trip_continues_identically():
-    a = SAC(3, 1, SACSettings(hidden=16, layers=2, twin_q=True, critic_layer_norm=True, bc_weight=1.0), seed=1)
+    a = SAC(3, 1, sac_settings(hidden=16, layers=2, twin_q=True, critic_layer_norm=True, bc_weight=1.0), seed=1)
     for i in range(3):
         a.update(_batch(seed=i, n_expert=2))
-    b = SAC(3, 1, SACSettings(hidden=16, layers=2, twin_q=True, critic_layer_norm=True, bc_weight=1.0), seed=99)
+    b = SAC(3, 1, sac_settings(hidden=16, layers=2, twin_q=True, critic_layer_norm=True, bc_weight=1.0), seed=99)
     b.load_state_dict(a.state_dict())
     for i in range(3, 6):
         assert a.update(_batch(seed=i, n_expert=2)) == b.update(_batch(seed=i, n_expert=2))
@@ -117,7 +117,8 @@ def test_a_checkpoint_of_the_stacked_update_of_0_3_continues_with_the_same_maths
     """tests/data/fused_agent_0.3.0.pt: 0.3.0's stacked update (twin Q, learned alpha, LayerNorm, BC) after four
     updates, with its next three updates' losses; this SAC loads it and computes the same ones."""
     saved = torch.load(Path(__file__).parent / "data" / "fused_agent_0.3.0.pt", weights_only=False)
-    agent = SAC(3, 1, SACSettings(**saved["settings"]), seed=99)
+    settings = {**saved["settings"], "target_entropy": -1.0}  # None meant -n_act in 0.3.0
+    agent = SAC(3, 1, sac_settings(**settings), seed=99)
     agent.load_state_dict(saved["agent"])
     obs = np.array([0.3, -0.2, 0.5], np.float32)
     np.testing.assert_allclose(agent.act(obs, deterministic=True), saved["expected"]["act"], rtol=1e-5)

@@ -359,7 +359,7 @@ def test_figure_commands_from_a_run(tmp_path, capsys):
 
 
 def test_a_run_directory_is_trained_by_one_process_at_a_time(tmp_path, capsys):
-    from prosthetic_grasp.experiments.training.trainer import RunInUseError
+    from prosthetic_grasp.experiments.training.run_dir import RunInUseError
 
     first = Trainer(make_config(seed=0, **TINY), tmp_path / "run")
     first.lock()
@@ -440,7 +440,7 @@ def test_tests_run_fresh_episodes_unless_the_same_are_asked_for(tmp_path, monkey
 def test_a_run_directory_without_file_locks_says_so(tmp_path, monkeypatch, capsys):
     import builtins
 
-    from prosthetic_grasp.experiments.training.trainer import lock_run_dir
+    from prosthetic_grasp.experiments.training.run_dir import lock_run_dir
 
     real_import = builtins.__import__
 

@@ -19,7 +19,7 @@ class BF16Linear(nn.Linear):
 
 
 def mlp(
-    n_in: int, n_out: int, hidden: int = 256, layers: int = 2, layer_norm: bool = False, bf16: bool = False
+    n_in: int, n_out: int, hidden: int, layers: int, layer_norm: bool = False, bf16: bool = False
 ) -> nn.Sequential:
     """`layers` hidden layers of `hidden` ReLU units: Linear -> [LayerNorm] -> ReLU.
 
@@ -40,7 +40,7 @@ def mlp(
 class ValueNetwork(nn.Module):
     """V_psi(s)."""
 
-    def __init__(self, n_obs: int, hidden: int = 256, layers: int = 2, layer_norm: bool = False,
+    def __init__(self, n_obs: int, hidden: int, layers: int, layer_norm: bool = False,
                  bf16: bool = False) -> None:  # fmt: skip
         super().__init__()
         self.net = mlp(n_obs, 1, hidden, layers, layer_norm, bf16)
@@ -52,7 +52,7 @@ class ValueNetwork(nn.Module):
 class QNetwork(nn.Module):
     """Q_theta(s, a); with n_critics = 2, two independent critics evaluated together (clipped double Q)."""
 
-    def __init__(self, n_obs: int, n_act: int, hidden: int = 256, layers: int = 2, n_critics: int = 1,
+    def __init__(self, n_obs: int, n_act: int, hidden: int, layers: int, n_critics: int = 1,
                  layer_norm: bool = False, bf16: bool = False) -> None:  # fmt: skip
         super().__init__()
         self.critics = nn.ModuleList(mlp(n_obs + n_act, 1, hidden, layers, layer_norm, bf16) for _ in range(n_critics))
@@ -77,7 +77,7 @@ def squashed_sample(
 class TanhGaussianPolicy(nn.Module):
     """pi_phi(a|s): a Gaussian in pre-squash space, squashed by tanh into [-1, 1]."""
 
-    def __init__(self, n_obs: int, n_act: int, hidden: int = 256, layers: int = 2, bf16: bool = False) -> None:
+    def __init__(self, n_obs: int, n_act: int, hidden: int, layers: int, bf16: bool = False) -> None:
         super().__init__()
         self.trunk = mlp(n_obs, 2 * n_act, hidden, layers, bf16=bf16)
         self.n_act = n_act

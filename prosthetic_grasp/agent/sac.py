@@ -25,23 +25,28 @@ class TrainingDivergedError(RuntimeError):
     """A loss became NaN or infinite."""
 
 
-@dataclass(frozen=True)
-class SACSettings:
-    """Hyperparameters of the update (paper Table II)."""
+INITIAL_ALPHA: float = 1.0
+"""The entropy temperature at the start: 1, the paper's (Table II folds the temperature into the reward scale)."""
 
-    lr: float = 3e-4
-    gamma: float = 0.99
-    tau: float = 0.01
-    reward_scale: float = 1.0
-    hidden: int = 256
-    layers: int = 2
-    twin_q: bool = False
-    learn_alpha: bool = False
-    target_entropy: float | None = None  # default -n_act
-    initial_alpha: float = 1.0
-    critic_layer_norm: bool = False  # LayerNorm in the hidden layers of V (and its target) and Q
-    bf16: bool = False  # bfloat16 products in the hidden-to-hidden layers of every network
-    bc_weight: float = 0.0  # behaviour cloning with a Q-filter on the expert samples of a batch
+
+@dataclass(frozen=True, kw_only=True)
+class SACSettings:
+    """Hyperparameters of the update (paper Table II). No defaults: a run's TrainConfig gives every one
+    (`experiments/training/trainer.py: sac_settings`), so a value is written in one place."""
+
+    lr: float
+    gamma: float
+    tau: float
+    reward_scale: float
+    hidden: int
+    layers: int
+    twin_q: bool
+    learn_alpha: bool
+    target_entropy: float  # of the whole action (the config's per-dimension value times the action's size)
+    initial_alpha: float
+    critic_layer_norm: bool  # LayerNorm in the hidden layers of V (and its target) and Q
+    bf16: bool  # bfloat16 products in the hidden-to-hidden layers of every network
+    bc_weight: float  # behaviour cloning with a Q-filter on the expert samples of a batch
 
 
 def batch_tensors(batch: Batch, reward_scale: float) -> tuple[torch.Tensor, ...]:
@@ -101,7 +106,7 @@ class SAC:
         self.pi_opt = torch.optim.Adam(self.policy.parameters(), lr=s.lr, fused=True)
         self.log_alpha = torch.tensor(float(np.log(s.initial_alpha)), requires_grad=s.learn_alpha)
         self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=s.lr) if s.learn_alpha else None
-        self.target_entropy = float(-n_act if s.target_entropy is None else s.target_entropy)
+        self.target_entropy = float(s.target_entropy)
         self.updates = 0
 
     @property

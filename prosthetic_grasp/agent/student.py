@@ -40,14 +40,19 @@ class ImageEncoder(nn.Module):
         return self.head(self.convs(image))
 
 
+STUDENT_HIDDEN: int = 256  # units per hidden layer of the student's head
+STUDENT_LAYERS: int = 2  # hidden layers of the head
+STUDENT_FEATURES: int = 64  # the image encoder's output size
+
+
 class StudentPolicy(nn.Module):
     """tanh(MLP([encoder(image), normalized sensed])): a deterministic command from what a prosthesis senses."""
 
     sensed_mean: torch.Tensor
     sensed_inv_std: torch.Tensor
 
-    def __init__(self, image_shape: tuple[int, int, int], n_sensed: int, n_act: int, hidden: int = 256,
-                 layers: int = 2, features: int = 64) -> None:  # fmt: skip
+    def __init__(self, image_shape: tuple[int, int, int], n_sensed: int, n_act: int, hidden: int = STUDENT_HIDDEN,
+                 layers: int = STUDENT_LAYERS, features: int = STUDENT_FEATURES) -> None:  # fmt: skip
         super().__init__()
         height, width, channels = image_shape
         if height != width or height < MIN_IMAGE_SIZE:

@@ -215,7 +215,7 @@ class ProstheticGraspEnv(gym.Env):
             self.max_episode_steps = self._user_path(self._replay(longest, np.zeros(3), 0.0)).n_steps
         self.episode_steps = self.max_episode_steps
 
-        n_act = 1 if options.action_mode == "synergy" else self.hand.n_fingers
+        n_act = options.n_actions()
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), dtype=np.float32)
         self._layouts: dict[str, list[tuple[str, int, int]]] = {}
         self.palm_camera: PalmCamera | None = None

@@ -20,7 +20,8 @@ Needs no task: only the model.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -124,6 +125,24 @@ CATALOGUE: dict[str, CatalogueItem] = {
 
 YCB_ITEMS: tuple[str, ...] = tuple(name for name in CATALOGUE if name != PAPER_CYLINDER)
 """The items of the YCB set; `objects="ycb"` draws from them."""
+
+
+def catalogue_facts() -> dict[str, dict[str, Any]]:
+    """Every item's declaration with its derived width, height and friction coefficient (`objects --json`)."""
+    return {name: {**asdict(item), "friction": item.friction, "width": item.width, "height": item.height}
+            for name, item in CATALOGUE.items()}  # fmt: skip
+
+
+def catalogue_markdown() -> str:
+    """The catalogue as a markdown table (size in cm, mass in g), with how `--objects` names the items."""
+    lines = ["| object | YCB | shape | size (cm) | mass (g) | material (friction) |", "|---|---|---|---|---|---|"]
+    for name, item in CATALOGUE.items():
+        size = " x ".join(f"{100 * v:.1f}" for v in item.size)
+        lines.append(f"| {name} | {item.ycb} | {item.shape} | {size} | {1000 * item.mass:.0f} | "
+                     f"{item.material} ({item.friction:g}) |")  # fmt: skip
+    lines.append("--objects ycb draws from the YCB items (all but paper_cylinder); --objects NAME[,NAME...] from "
+                 "those named, where ycb stands for all YCB items (e.g. ycb,paper_cylinder)")  # fmt: skip
+    return "\n".join(lines)
 
 
 def check_item(item: CatalogueItem) -> None:

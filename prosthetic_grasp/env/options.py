@@ -315,6 +315,10 @@ class EnvOptions:
         """JSON-ready: ranges as [low, high] lists."""
         return {f.name: list(v) if isinstance(v := getattr(self, f.name), tuple) else v for f in fields(self)}
 
+    def n_actions(self) -> int:
+        """The action's size: 1 for the synergy, one per finger of the hand otherwise."""
+        return 1 if self.action_mode == "synergy" else load_hand(self.hand).n_fingers
+
     def extra_elements(self) -> tuple[str, ...]:
         """The `obs_extra` elements, in order."""
         return tuple(e.strip() for e in self.obs_extra.split(",") if e.strip())

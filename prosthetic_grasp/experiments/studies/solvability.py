@@ -156,3 +156,24 @@ def summary(rows: Sequence[dict[str, Any]], train_subjects: Sequence[str]) -> di
             "held_out": subject not in train_subjects,
         }  # fmt: skip
     return out
+
+
+def summary_markdown(result: dict[str, Any], train_subjects: str) -> str:
+    """A `summary` as the lines `prosthetic-grasp solvable` prints: the chosen member, then one row per subject."""
+    lines = [f"best single member on subjects {train_subjects}: {result['best_member']}",
+             "| subject | reaches | paper expert | best single member | oracle (solvable) |", "|---|---|---|---|---|"]
+    for subject, r in result["subjects"].items():
+        mark = " (held out)" if r["held_out"] else ""
+        lines.append(f"| {subject}{mark} | {r['reaches']} | {r['expert']:.0%} | {r['best_member']:.0%} | "
+                     f"{r['oracle']:.0%} |")  # fmt: skip
+    return "\n".join(lines)
+
+
+def object_summary_markdown(result: dict[str, dict[str, Any]]) -> str:
+    """An `object_summary` (with members reach and open) as a markdown table, one row per item."""
+    lines = ["| object | episodes | paper expert | reach expert | open expert | oracle (best member per episode) |",
+             "|---|---|---|---|---|---|"]  # fmt: skip
+    for item, r in result.items():
+        cells = " | ".join(f"{r[k]['rate']:.0%}" for k in ("expert", "reach", "open", "oracle"))
+        lines.append(f"| {item} | {r['episodes']} | {cells} |")
+    return "\n".join(lines)

@@ -122,7 +122,7 @@ def reuse_finished(out: Path, trials: list[Trial], base: dict[str, Any], sources
     Files are hard-linked where the filesystem allows, else copied; returns the names of the trials reused."""
     if not sources:
         return []
-    from prosthetic_grasp.experiments.training.trainer import LOCK_NAME
+    from prosthetic_grasp.experiments.training.run_dir import LOCK_NAME
 
     finished: dict[str, Path] = {}
     for source in sources:

@@ -22,11 +22,11 @@ import torch
 import torch.multiprocessing as mp
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
-from prosthetic_grasp.agent.networks import TanhGaussianPolicy
 from prosthetic_grasp.agent.normalization import ObservationNormalizer
 from prosthetic_grasp.agent.sac import policy_action
 from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
 from prosthetic_grasp.experiments.training.config import TrainConfig
+from prosthetic_grasp.experiments.training.trained_policy import policy_network
 from prosthetic_grasp.expert.scripted_expert import make_expert, with_correction
 
 ACTOR_SEED_OFFSET = 4_000_037  # the action noise of a second-process collector
@@ -184,7 +184,7 @@ def _actor_main(conn: Any, start: ActorStart, weights: torch.Tensor) -> None:
         c = start.config
         agent_stream, expert_stream = pickle.loads(start.streams)
         n_obs, n_act = agent_stream.obs.shape[0], agent_stream.env.action_space.shape[0]
-        policy = TanhGaussianPolicy(n_obs, n_act, c.hidden, c.layers, bf16=c.bf16)  # the trainer's (sac_settings)
+        policy = policy_network(c.as_dict(), n_obs, n_act, bf16=c.bf16)  # the trainer's (sac_settings)
         policy.requires_grad_(False)
         normalizer = ObservationNormalizer(n_obs)
         normalizer.load_state_dict(start.normalizer)

@@ -214,7 +214,7 @@ def _check_dataset(c: TrainConfig) -> None:
     n_obs, n_act = dataset.observation_space.shape[0], dataset.action_space.shape[0]
     e = c.env
     hand = load_hand(e.hand)
-    want_act = 1 if e.action_mode == "synergy" else hand.n_fingers
+    want_act = e.n_actions()
     want_obs = obs_set_size(e.obs_set, hand.n_joints, e.extra_elements(), len(hand.touch_sites)) * e.obs_history
     if n_obs != want_obs or n_act != want_act:
         raise ConfigError(

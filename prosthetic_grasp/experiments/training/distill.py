@@ -41,8 +41,8 @@ from prosthetic_grasp.experiments.training.checkpoint import (
     write_segment,
 )
 from prosthetic_grasp.experiments.training.distill_config import DistillConfig
+from prosthetic_grasp.experiments.training.run_dir import lock_run_dir
 from prosthetic_grasp.experiments.training.trained_policy import RunPolicy, TrainedPolicy
-from prosthetic_grasp.experiments.training.trainer import lock_run_dir
 
 COLLECT_SEED_OFFSET = 30_000_000  # distillation episodes: seed + this + 1000 * iteration + episode
 TEST_SEED_OFFSET = 40_000_000  # the same test episodes after every iteration, none of them gathered

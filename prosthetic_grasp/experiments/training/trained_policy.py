@@ -32,6 +32,12 @@ def policy_payload(policy_state: dict, normalizer: ObservationNormalizer, config
     }
 
 
+
+def policy_network(config: Mapping[str, Any], n_obs: int, n_act: int, bf16: bool = False) -> TanhGaussianPolicy:
+    """The policy network a run's config (TrainConfig.as_dict(), or a policy file's) describes, its weights still
+    to load: the shape SAC trains (`sac_settings`), for acting outside the learner."""
+    return TanhGaussianPolicy(n_obs, n_act, int(config["hidden"]), int(config["layers"]), bf16=bf16)
+
 class TrainedPolicy:
     """Normalizes the observation, then takes the tanh of the Gaussian's mean (the test-time action); a policy
     trained with `residual` adds it to its scripted expert's command, which reads the step's `info`."""
@@ -43,7 +49,7 @@ class TrainedPolicy:
         state = payload["policy"]
         n_obs = state["trunk.0.weight"].shape[1]
         n_act = state[f"trunk.{2 * cfg['layers']}.weight"].shape[0] // 2
-        self.policy = TanhGaussianPolicy(n_obs, n_act, cfg["hidden"], cfg["layers"])
+        self.policy = policy_network(cfg, n_obs, n_act)
         self.policy.load_state_dict(state)
         self.policy.eval()
         self.obs_mean = np.asarray(payload["obs_mean"], dtype=np.float32)

@@ -25,9 +25,8 @@ from tqdm import tqdm
 
 from prosthetic_grasp.agent.normalization import ObservationNormalizer
 from prosthetic_grasp.agent.replay_buffer import ReplayBuffer, sample_mixed
-from prosthetic_grasp.agent.sac import SAC, SACSettings
+from prosthetic_grasp.agent.sac import INITIAL_ALPHA, SAC, SACSettings
 from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
-from prosthetic_grasp.env.hands import load_hand
 from prosthetic_grasp.experiments.atomic_files import (
     atomic_write_bytes,
     atomic_write_csv,
@@ -50,7 +49,8 @@ from prosthetic_grasp.experiments.training.collection import (
     Stream,
     draw_expert_lead,
 )
-from prosthetic_grasp.experiments.training.config import ConfigError, TrainConfig
+from prosthetic_grasp.experiments.training.config import TrainConfig
+from prosthetic_grasp.experiments.training.run_dir import RunDirError, default_run_dir, lock_run_dir, read_run_config
 from prosthetic_grasp.experiments.training.trained_policy import policy_payload
 from prosthetic_grasp.expert.scripted_expert import make_expert, with_correction
 
@@ -59,17 +59,6 @@ BUFFERS: tuple[str, ...] = ("rollout_buffer", "expert_buffer")
 EXPERT_SEED_OFFSET = 1_000_003  # the expert's environment draws its own reaches
 STARTS_SEED_OFFSET = 3_000_017  # the draws of expert-state starts
 TEST_SEED_OFFSET = 2_000_003  # test episodes use fresh reaches no training episode sees
-
-LOCK_NAME = "run.lock"  # held by the process training the directory
-
-
-class RunInUseError(RuntimeError):
-    """Another live process is training the same run directory."""
-
-
-class RunDirError(ValueError):
-    """A run directory that cannot be started or resumed, in one line saying why and what to do."""
-
 
 METRIC_FIELDS = (
     "epoch", "frames", "agent_episodes", "expert_episodes", "updates", "test_return", "test_success",
@@ -87,14 +76,10 @@ def sac_settings(config: TrainConfig) -> SACSettings:
     return SACSettings(
         lr=config.lr, gamma=config.gamma, tau=config.tau, reward_scale=config.reward_scale, hidden=config.hidden,
         layers=config.layers, twin_q=config.twin_q, learn_alpha=config.learn_alpha,
-        target_entropy=config.target_entropy * _n_actions(config),
+        target_entropy=config.target_entropy * config.env.n_actions(),
         critic_layer_norm=config.critic_layer_norm, bf16=config.bf16, bc_weight=config.bc_weight,
+        initial_alpha=INITIAL_ALPHA,
     )  # fmt: skip
-
-
-def _n_actions(config: TrainConfig) -> int:
-    """The action's size: 1 for the synergy, one per finger of the run's hand otherwise."""
-    return 1 if config.env.action_mode == "synergy" else load_hand(config.env.hand).n_fingers
 
 
 _Stream = Stream  # the class the checkpoints of before collection.py (2026-12-17) name for their streams
@@ -558,56 +543,6 @@ class Trainer:
 
 # ----------------------------------------------------------------------------------------------
 # Opening a run directory.
-def lock_run_dir(run_dir: Path, owner: str) -> IO[str]:
-    """Take the run directory's lock (an advisory file lock the OS releases when the holder dies) and write
-    `owner` into it; close the returned file to release it. RunInUseError when another process holds it."""
-    run_dir.mkdir(parents=True, exist_ok=True)
-    handle = open(run_dir / LOCK_NAME, "a+")  # noqa: SIM115 - held open while the lock is held
-    try:
-        import fcntl
-
-        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except ImportError:  # no fcntl (Windows): said, not silent
-        print(f"warning: this platform has no fcntl file locks: nothing stops a second process from training "
-              f"{run_dir} at the same time", file=sys.stderr)  # fmt: skip
-    except OSError:
-        handle.seek(0)
-        holder = handle.read().strip() or "another process"
-        handle.close()
-        raise RunInUseError(f"{run_dir} is being trained by {holder}; wait for it or stop it first") from None
-    handle.seek(0)
-    handle.truncate()
-    handle.write(owner)
-    handle.flush()
-    return handle
-
-
-def default_run_dir(config: TrainConfig) -> Path:
-    """runs/<preset>-<obs_set>-beta<beta>-seed<seed>."""
-    return Path("runs") / f"{config.preset}-{config.env.obs_set}-beta{config.beta:g}-seed{config.seed}"
-
-
-def read_run_config(run_dir: Path, **budget: int | None) -> TrainConfig:
-    """A run's saved config.json, validated, with a new budget (`episodes` or `frames`) if given."""
-    config_file = run_dir / "config.json"
-    if not config_file.is_file():
-        raise RunDirError(f"{run_dir}: no config.json there; is it a run directory?")
-    try:
-        saved = json.loads(config_file.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise RunDirError(f"{config_file} is not a readable JSON config ({exc}); the run cannot be resumed") from None
-    if not isinstance(saved, dict):
-        raise RunDirError(f"{config_file} must hold a JSON object; the run cannot be resumed")
-    if budget.get("frames") is not None:
-        saved["episodes"], saved["frames"] = None, budget["frames"]
-    elif budget.get("episodes") is not None:
-        saved["episodes"], saved["frames"] = budget["episodes"], None
-    try:
-        return TrainConfig.from_dict(saved)
-    except (ConfigError, TypeError) as exc:
-        raise RunDirError(f"{config_file}: {exc}") from None
-
-
 def start_run(config: TrainConfig, run_dir: Path | None = None) -> Trainer:
     """A trainer for a new run directory (default `default_run_dir`), which must be absent or empty."""
     run_dir = Path(run_dir) if run_dir is not None else default_run_dir(config)

@@ -16,8 +16,7 @@ import torch
 
 from prosthetic_grasp.experiments.atomic_files import remove_unfinished_writes
 from prosthetic_grasp.experiments.training.checkpoint import CHECKPOINT_DIR, list_checkpoints, prune_checkpoints
-from prosthetic_grasp.experiments.training.run_dir import KEEP
-from prosthetic_grasp.experiments.training.trainer import RunDirError, RunInUseError, lock_run_dir
+from prosthetic_grasp.experiments.training.run_dir import KEEP, RunDirError, RunInUseError, lock_run_dir
 
 
 @dataclass
