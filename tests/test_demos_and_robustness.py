@@ -84,7 +84,7 @@ def test_robustness_grid_measures_both_policies_on_the_same_seeds():
 
 @pytest.mark.xdist_group("processes")  # starts processes of its own: never beside another such test
 def test_the_grid_in_two_processes_equals_it_in_one_and_resumes_from_its_cells(tmp_path):
-    families, policies = ["object_mass", "obs_delay"], {"expert": expert_policy}
+    families, policies = ["object_mass", "obs_delay"], {"expert": expert_policy()}
     one = robustness_grid(EnvOptions(obs_set="O5"), policies, 2, 3, families, progress=False)
     cells = tmp_path / "cells"
     two = robustness_grid(EnvOptions(obs_set="O5"), policies, 2, 3, families, progress=False, workers=2,

@@ -124,3 +124,37 @@ def test_camera_randomization_leaves_the_scene_cameras_of_a_hand_without_a_palm_
     env.reset(seed=0)
     np.testing.assert_array_equal(env.model.cam_pos, before[0])
     np.testing.assert_array_equal(env.model.cam_quat, before[1])
+
+
+def test_a_hand_declares_its_expert_and_every_command_uses_it_without_a_flag(capsys):
+    from conftest import run_cli
+
+    from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, make_expert
+
+    authors, ours = load_hand("authors"), load_hand("ours")
+    assert authors.expert_parameters == {"h_open": 0.0} and ours.expert == ()
+    assert make_expert("paper", 1, authors) == ScriptedExpert(h_open=0.0)
+    assert make_expert("paper", 1, ours) == ScriptedExpert()  # the paper's world is untouched
+    assert make_expert("reach", 1, authors) == ScriptedExpert(**EXPERT_PRESETS["reach"])  # a preset overrides it
+    done = run_cli("rollout", "--hand", "authors", "--episodes", "4", "--seed", "3000", "--json")
+    assert done.returncode == 0 and json.loads(done.stdout)["success_rate"] >= 0.75  # 0 % with h_open 0.2
+    checked = run_cli("hand", "check", "authors")
+    assert "expert: h_open 0 (on top of eq. 5)" in checked.stdout
+
+
+@pytest.mark.parametrize("table,message", [
+    ("[expert]\nh_opn = 0.0\n", "unknown key 'h_opn'; it may set gain, h_open"),
+    ("[expert]\nh_open = 1.5\n", r"h_open = 1.5 is outside \[0, 1\]"),
+    ("[expert]\nclose_distance = -0.1\n", r"close_distance = -0.1 is outside \[0, 0.5\]"),
+    ('expert = "open"\n', "must be a table of gain"),
+])  # fmt: skip
+def test_an_expert_declaration_outside_what_the_expert_takes_is_one_line(tmp_path, table, message):
+    ours = HANDS_DIR / "ours"
+    text = (ours / "hand.toml").read_text().replace('model = "hand.xml"', f'model = "{ours}/hand.xml"')
+    first_table = text.index("\n[")  # the [expert] table (or key) goes before ours' first table
+    path = tmp_path / f"hand_{abs(hash(table))}.toml"
+    path.write_text(text[:first_table] + "\n" + table + text[first_table:] if table.startswith("expert =")
+                    else text + "\n" + table)  # fmt: skip
+    with pytest.raises(HandError, match=message):
+        load_hand(str(path))
+    assert main(["hand", "check", str(path)]) == 2

@@ -61,7 +61,7 @@ def experiment_parser(sub: argparse._SubParsersAction) -> None:
                    "has its own files (held_out_best.csv, loso_best.*)")  # fmt: skip
     p.add_argument("--hand", default=None,
                    help="the hand of every trial: ours (default), authors or a hand.toml (docs/hands.md); "
-                   "the authors' hand needs --set expert=open")  # fmt: skip
+                   "a hand's scripted expert is the one its hand.toml declares")  # fmt: skip
     add_world_flag(p)
     p.add_argument("--out", default=None, help="experiment directory (default runs/<name>)")
     p.add_argument("--episodes", type=positive_int, default=None, help="budget per trial in agent episodes")

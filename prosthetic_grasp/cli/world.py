@@ -43,7 +43,7 @@ def _cmd_rollout(args: argparse.Namespace) -> int:
     check_file("--frames", args.frames, (".png",))
     render = args.video is not None or args.frames is not None
     env = make_env(env_options(args), render_mode="rgb_array" if render else None, camera=args.camera)
-    policy = scripted_policy(args.policy, env.action_space.shape[0], seed=args.seed)
+    policy = scripted_policy(args.policy, env.action_space.shape[0], seed=args.seed, hand=env.hand)
     summary, grasp_shown = record_rollouts(env, policy, args.episodes, args.seed, video=args.video,
                                            video_episodes=args.video_episodes, frames=args.frames,
                                            description=args.policy)  # fmt: skip

@@ -73,6 +73,9 @@ class HandSpec:
         held: joints held still by a position servo.
         touch_sites: sites whose volumes are pressure sensors (fingertips, palm), in the order of the touch
             readings (env/touch.py); () when the hand has none.
+        expert: the scripted expert's parameters this hand needs instead of the paper's (eq. 5: gain, h_open,
+            h_closed, critical_distance, close_distance) as its `[expert]` table declares them, (name, value)
+            pairs; () for none (`expert_parameters` gives them as keyword arguments).
     """
 
     name: str
@@ -91,6 +94,12 @@ class HandSpec:
     grasp_offset: tuple[float, float]
     held: tuple[HeldJoint, ...] = ()
     touch_sites: tuple[str, ...] = ()
+    expert: tuple[tuple[str, float], ...] = ()
+
+    @property
+    def expert_parameters(self) -> dict[str, float]:
+        """The `[expert]` table as keyword arguments of the scripted expert."""
+        return dict(self.expert)
 
     @property
     def n_joints(self) -> int:
@@ -142,7 +151,7 @@ def _spec_from(raw: dict[str, Any], name: str, path: Path) -> HandSpec:
     missing = [key for key in required if key not in raw]
     if missing:
         raise HandError(f"hand declaration {path} lacks {', '.join(missing)} (see docs/hands.md)")
-    unknown = sorted(set(raw) - {*required, "root_body", "camera", "initial_closure", "held", "touch_sites"})
+    unknown = sorted(set(raw) - {*required, "root_body", "camera", "initial_closure", "held", "touch_sites", "expert"})
     if unknown:
         raise HandError(f"hand declaration {path} has unknown key {unknown[0]!r} (see docs/hands.md)")
     model_file = (path.parent / raw["model"]).resolve()
@@ -178,8 +187,32 @@ def _spec_from(raw: dict[str, Any], name: str, path: Path) -> HandSpec:
         joints=_names(raw, "joints", path), proximal_joints=per_finger["proximal_joints"],
         actuators=per_finger["actuators"], open=numbers["open"], closed=numbers["closed"],
         full_stroke_time=float(stroke), initial_closure=float(initial), grasp_offset=(offset[0], offset[1]),
-        held=tuple(held), touch_sites=touch,
+        held=tuple(held), touch_sites=touch, expert=_expert(raw.get("expert", {}), path),
     )  # fmt: skip
+
+
+EXPERT_KEYS: dict[str, tuple[float, float]] = {
+    "gain": (1e-3, 1e3),  # K, command per unit of closure error
+    "h_open": (0.0, 1.0),  # closure while approaching: 0 is `open`, 1 is `closed`
+    "h_closed": (0.0, 1.0),  # closure towards which it closes
+    "critical_distance": (0.0, 1.0),  # d_c, of the normalized distance
+    "close_distance": (0.0, 0.5),  # m from the palm centre to the object's axis
+}
+"""What a hand's `[expert]` table may set, with the range each value must lie in. Closures are fractions of
+the way from the declared `open` to `closed` angles, so any closure in [0, 1] is within the joints' ranges."""
+
+
+def _expert(table: Any, path: Path) -> tuple[tuple[str, float], ...]:
+    if not isinstance(table, dict):
+        raise HandError(f"hand declaration {path}: [expert] must be a table of {', '.join(EXPERT_KEYS)}")
+    for key, value in table.items():
+        if key not in EXPERT_KEYS:
+            raise HandError(f"hand declaration {path}: [expert] has unknown key {key!r}; it may set "
+                            f"{', '.join(EXPERT_KEYS)}")  # fmt: skip
+        low, high = EXPERT_KEYS[key]
+        if not isinstance(value, int | float) or not math.isfinite(value) or not low <= value <= high:
+            raise HandError(f"hand declaration {path}: [expert] {key} = {value!r} is outside [{low:g}, {high:g}]")
+    return tuple((key, float(value)) for key, value in table.items())
 
 
 def _names(raw: dict[str, Any], key: str, path: Path) -> tuple[str, ...]:

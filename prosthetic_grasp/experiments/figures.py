@@ -10,7 +10,7 @@ import numpy as np
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.rollout import Policy, find_grasp, run_episodes, write_frame_strip
-from prosthetic_grasp.expert import ScriptedExpert
+from prosthetic_grasp.expert.scripted_expert import make_expert
 
 FIGURES: tuple[str, ...] = ("frames", "state-space")
 GRASP_TRIES = 20
@@ -58,7 +58,7 @@ def object_frames_figure(policy: Policy, options: EnvOptions, seed: int, out: Pa
 def state_space_figure(policy: Policy, options: EnvOptions, episodes: int, seed: int, out: Path, title: str) -> Path:
     """Fig. 3: closure h against normalized distance d of the expert's and the policy's episodes (same seeds)."""
     env = ProstheticGraspEnv(options)
-    expert = ScriptedExpert(n_actions=env.action_space.shape[0])
+    expert = make_expert("paper", env.action_space.shape[0], env.hand)
     groups = {
         "expert": run_episodes(env, expert, episodes, seed, description="expert").episodes,
         "learned": run_episodes(env, policy, episodes, seed, description="learned").episodes,

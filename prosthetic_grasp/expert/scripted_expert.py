@@ -7,9 +7,12 @@ import itertools
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from prosthetic_grasp.env.hands import HandSpec
 
 EXPERT_PRESETS: dict[str, dict[str, float]] = {
     "paper": {},  # eq. (5) with the paper's values (and close_distance, docs/differences.md)
@@ -199,9 +202,13 @@ EXPERTS: tuple[str, ...] = (*EXPERT_PRESETS, "object", "oracle")
 """The names `make_expert` (and the training option `expert`) accept."""
 
 
-def make_expert(name: str, n_actions: int = 1) -> ScriptedExpert | MemberPerEpisode:
+def make_expert(name: str, n_actions: int = 1, hand: HandSpec | None = None) -> ScriptedExpert | MemberPerEpisode:
     """The expert named `name`: a preset of `ScriptedExpert`, `"object"`, the member chosen per item, or `"oracle"`,
-    the member chosen per shipped recording."""
+    the member chosen per shipped recording. `"paper"` on a `hand` whose declaration has an `[expert]` table is
+    eq. (5) with that table's values (the authors' hand: fully open while approaching); the other presets are
+    the same on every hand."""
+    if name == "paper" and hand is not None and hand.expert:
+        return ScriptedExpert(**hand.expert_parameters, n_actions=n_actions)
     if name == "object":
         return ObjectExpert(n_actions=n_actions)
     if name == "oracle":

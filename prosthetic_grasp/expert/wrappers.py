@@ -7,7 +7,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from prosthetic_grasp.expert.scripted_expert import ScriptedExpert
+from prosthetic_grasp.expert.scripted_expert import ScriptedExpert, make_expert
 
 
 class ExpertActionInfo(gym.Wrapper):
@@ -15,7 +15,8 @@ class ExpertActionInfo(gym.Wrapper):
 
     def __init__(self, env: gym.Env, expert: ScriptedExpert | None = None) -> None:
         super().__init__(env)
-        self.expert = expert or ScriptedExpert(n_actions=int(np.prod(env.action_space.shape or (1,))))
+        n_actions = int(np.prod(env.action_space.shape or (1,)))
+        self.expert = expert or make_expert("paper", n_actions, getattr(env.unwrapped, "hand", None))
 
     def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)

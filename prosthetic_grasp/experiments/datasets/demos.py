@@ -18,9 +18,10 @@ import numpy as np
 from tqdm import tqdm
 
 from prosthetic_grasp import ENV_ID
+from prosthetic_grasp.env.hands import load_hand
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.rollout import run_episode
-from prosthetic_grasp.expert import ScriptedExpert
+from prosthetic_grasp.expert.scripted_expert import make_expert
 
 NAMESPACE = "prosthetic-grasp"
 METADATA_FILE = "data/metadata.json"  # inside a dataset's folder
@@ -64,7 +65,7 @@ def record_demos(out: str | Path, episodes: int, seed: int, env_options: EnvOpti
     from minari.data_collector.episode_buffer import EpisodeBuffer
 
     env = gym.make(ENV_ID, **kwargs)
-    expert = ScriptedExpert(n_actions=int(np.prod(env.action_space.shape or (1,))))
+    expert = make_expert("paper", int(np.prod(env.action_space.shape or (1,))), load_hand(env_options.hand))
     buffers, successes = [], []
     for i in tqdm(range(episodes), desc="expert demos", unit="ep", disable=not progress):
         e = run_episode(env, expert, seed + i, record=True)

@@ -16,6 +16,7 @@ from typing import Any
 from tqdm import tqdm
 
 from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
+from prosthetic_grasp.env.hands import load_hand
 from prosthetic_grasp.env.observations import OBS_SETS
 from prosthetic_grasp.env.options import MIN_JERK_ONLY, OBJECT_RANDOMIZATION, EnvOptions
 from prosthetic_grasp.env.randomization import DomainRandomization
@@ -150,11 +151,10 @@ class SamePolicy:
         return self.policy
 
 
-def expert_policy(n_actions: int) -> Policy:
-    """The scripted expert for an environment's action count (picklable, for the grid's worker processes)."""
-    from prosthetic_grasp.expert import ScriptedExpert
-
-    return ScriptedExpert(n_actions=n_actions)
+def expert_policy(hand: str = "ours") -> Callable[[int], Policy]:
+    """A factory of the scripted expert on `hand` (its own `[expert]` values, if it declares them) for an
+    environment's action count: picklable, for the grid's worker processes."""
+    return partial(make_expert, "paper", hand=load_hand(hand))
 
 
 def robustness_grid(
@@ -175,7 +175,7 @@ def robustness_grid(
     Args:
         env_options: environment arguments of the run (its observation set, transport, ...).
         policies: name -> factory of a policy for an environment's action count (picklable with workers > 1:
-            `SamePolicy`, `expert_policy`).
+            `SamePolicy`, `expert_policy(hand)`).
         episodes: episodes per cell and policy (seeds seed, seed + 1, ...).
         workers: cells measured at once, in spawned processes (1: here, one after another).
         cells_dir: each finished cell is written here and taken from here when the same grid runs again, so
@@ -259,7 +259,8 @@ def run_robustness(
     chosen = (check_families(names, options.transport, options.obs_set) if names
               else families_for(options.transport, options.obs_set))  # fmt: skip
     ProstheticGraspEnv(options).close()  # a bad option fails here, before any episode
-    policies: dict[str, Callable[[int], Policy]] = {"trained": SamePolicy(policy), "expert": expert_policy}
+    policies: dict[str, Callable[[int], Policy]] = {"trained": SamePolicy(policy),
+                                                    "expert": expert_policy(options.hand)}
     cells_dir = run_dir / "robustness_cells" / policy_key
     rows = robustness_grid(options, policies, episodes, seed, chosen, workers=workers, cells_dir=cells_dir)
     atomic_write_text(run_dir / "robustness.json", json.dumps(rows, indent=1))
@@ -280,7 +281,7 @@ def run_per_object(
     `options.objects` (and, for a residual policy, the expert it corrects, as "NAME expert"), the same `episodes`
     seeds for every item and policy, written to RUN_DIR/objects.json. Finished items are kept in
     RUN_DIR/object_cells/<policy_key>/, so a study started again resumes."""
-    baselines: dict[str, Callable[[int], Policy]] = {"expert": expert_policy,
+    baselines: dict[str, Callable[[int], Policy]] = {"expert": expert_policy(options.hand),
                                                      "object expert": partial(make_expert, "object")}
     rows = _measure_run(run_dir / "object_cells" / policy_key, policy, options, object_cells(options), baselines,
                         episodes, seed, workers)  # fmt: skip
@@ -304,7 +305,7 @@ def _measure_run(
     policies: dict[str, Callable[[int], Policy]] = {"trained": SamePolicy(policy), **baselines}
     base = getattr(policy, "config", {}).get("expert", "paper") if getattr(policy, "residual", False) else None
     if base is not None and f"{base} expert" not in policies:
-        policies[f"{base} expert"] = partial(make_expert, base)
+        policies[f"{base} expert"] = partial(make_expert, base, hand=load_hand(options.hand))
     return measure_cells(options, cells, policies, episodes, seed, workers=workers, cells_dir=cells_dir)
 
 

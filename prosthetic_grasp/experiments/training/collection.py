@@ -192,8 +192,9 @@ def _actor_main(conn: Any, start: ActorStart, weights: torch.Tensor) -> None:
         generator.set_state(start.generator)
         starts_rng = np.random.default_rng()
         starts_rng.bit_generator.state = start.starts_rng
-        expert = make_expert(c.expert, n_actions=n_act)
-        demonstrator = make_expert(c.demonstrator, n_actions=n_act) if c.demonstrator else None
+        hand = agent_stream.env.hand
+        expert = make_expert(c.expert, n_actions=n_act, hand=hand)
+        demonstrator = make_expert(c.demonstrator, n_act, hand) if c.demonstrator else None
         lead_distance = (demonstrator or expert).critical_distance
         recorder = _Recorder(normalizer)
         collector = Collector(

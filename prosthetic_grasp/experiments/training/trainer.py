@@ -112,10 +112,10 @@ class Trainer:
         assert isinstance(agent_env.observation_space, spaces.Box)  # a state set: validate() refuses O6
         n_obs, n_act = agent_env.observation_space.shape[0], agent_env.action_space.shape[0]
         self.agent = SAC(n_obs, n_act, sac_settings(c), seed=c.seed)
-        self.expert = make_expert(c.expert, n_actions=n_act)
+        self.expert = make_expert(c.expert, n_actions=n_act, hand=agent_env.hand)
         # The expert that acts in D' (and leads expert-state starts): the expert itself, or a `demonstrator`
         # whose steps D' holds as corrections of the expert's command.
-        self.demonstrator = make_expert(c.demonstrator, n_actions=n_act) if c.demonstrator else None
+        self.demonstrator = make_expert(c.demonstrator, n_act, agent_env.hand) if c.demonstrator else None
         self.rollout_buffer = ReplayBuffer(c.buffer_size, n_obs, n_act)
         self.expert_buffer = ReplayBuffer(c.buffer_size, n_obs, n_act)
         self.normalizer = ObservationNormalizer(n_obs, enabled=c.normalize_obs)
