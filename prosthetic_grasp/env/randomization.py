@@ -76,9 +76,13 @@ PRESETS: dict[str, dict[str, Any]] = {
         "camera_tilt": (0.0, 0.05),
     },
 }
-"""Named randomizations (`--randomization moderate`): `moderate`, the mildest level of every physical family of
-the robustness grid at once; `camera`, what a palm camera meets (light, colours, pixel noise, a camera mounted
-a little off), for O6 students (it changes nothing a state observation holds)."""
+"""Named randomizations (`--randomization moderate`). `moderate` is not the robustness grid's level 1
+(experiments/studies/robustness.py, GRID) but a training distribution around it: the object ranges and the
+reach's duration, speed and offset are level 1's; tremor, observation noise and delay reach from the paper's
+none up to level 1's (0-3 mm, sd 0-0.005, 0-1 step, where level 1 fixes 1-3 mm, 0.005 and 1 step); the
+actuator strength spans x0.7-1.3 (level 1: x0.7); the shape is the cylinder, a capsule or a box (level 1: the
+capsule); the start distribution stays the paper's. `camera` is what a palm camera meets (light, colours, pixel
+noise, a camera mounted a little off), for O6 students (it changes nothing a state observation holds)."""
 
 APPEARANCE: tuple[str, ...] = ("light_intensity", "object_color", "table_color", "image_noise", "camera_shift",
                                "camera_tilt", "table_pattern")  # fmt: skip
