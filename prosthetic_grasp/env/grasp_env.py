@@ -22,9 +22,11 @@ from prosthetic_grasp.env.observations import (
     OBS_SETS,
     PIXEL_OBS_SETS,
     SENSED_BOUND,
+    StepReading,
     element_sizes,
     obs_set_layout,
     sensed_size,
+    state_vector,
 )
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.env.palm_camera import PalmCamera
@@ -639,27 +641,10 @@ class ProstheticGraspEnv(gym.Env):
 
     def _state_vector(self, layout: list[tuple[str, int, int]], r_rel: np.ndarray, distance: float, closure: float
                       ) -> np.ndarray:  # fmt: skip
-        obs = np.empty(layout[-1][2])
-        for element, start, stop in layout:
-            if element == "position":
-                obs[start:stop] = self._qpos[self._pos_idx]
-            elif element == "velocity":
-                obs[start:stop] = self._qvel[self._vel_idx]
-            elif element == "r_rel":
-                obs[start:stop] = r_rel
-            elif element == "abs_r_rel":
-                obs[start] = math.hypot(distance, float(r_rel[2]))
-            elif element == "abs_r_rel_xy":
-                obs[start] = distance
-            elif element == "closure":
-                obs[start] = closure
-            elif element == "object_size":
-                obs[start:stop] = self._object_size
-            elif element == "touch":
-                obs[start:stop] = self._touch_reading
-            else:  # normalized_distance
-                obs[start] = distance / self._initial_distance_xy
-        return obs
+        reading = StepReading(position=self._qpos[self._pos_idx], velocity=self._qvel[self._vel_idx], r_rel=r_rel,
+                              distance=distance, initial_distance=self._initial_distance_xy, closure=closure,
+                              object_size=self._object_size, touch=self._touch_reading)  # fmt: skip
+        return state_vector(layout, reading)
 
     def _sense(self, obs: np.ndarray, info: dict[str, Any], sensed: deque) -> np.ndarray:
         """Observation noise and delay, applied alike to the observation and the sensed info values."""

@@ -3,6 +3,12 @@ camera with what the hand itself senses (no object pose, no distance: what a pro
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
 PAPER_HAND_JOINTS: int = 11
 """The paper's hands (ours and the authors') have 11 hinges; another hand's sets grow or shrink with its joints."""
 
@@ -47,6 +53,42 @@ OBS_SETS: dict[str, tuple[str, ...]] = {
     "O5": ("closure", "normalized_distance"),
 }
 """The elements of each observation set, in the order they are concatenated."""
+
+
+@dataclass(frozen=True)
+class StepReading:
+    """What one step's state observation is assembled from, read once by the environment."""
+
+    position: np.ndarray  # the hand's joints, then the hand's and the object's poses
+    velocity: np.ndarray  # the hand's joint velocities, then the hand's and the object's velocities
+    r_rel: np.ndarray  # object position minus palm centre (m)
+    distance: float  # |r_rel| in the table plane (m)
+    initial_distance: float  # that distance at reset (m)
+    closure: float
+    object_size: tuple[float, float]  # towards the hand, height (m)
+    touch: np.ndarray  # N, one per touch site
+
+
+READERS: dict[str, Callable[[StepReading], np.ndarray | tuple[float, ...] | float]] = {
+    "position": lambda s: s.position,
+    "velocity": lambda s: s.velocity,
+    "r_rel": lambda s: s.r_rel,
+    "abs_r_rel": lambda s: math.hypot(s.distance, float(s.r_rel[2])),
+    "abs_r_rel_xy": lambda s: s.distance,
+    "closure": lambda s: s.closure,
+    "normalized_distance": lambda s: s.distance / s.initial_distance,
+    "object_size": lambda s: s.object_size,
+    "touch": lambda s: s.touch,
+}
+"""How each element's value is computed from a step's reading (the sizes are `element_sizes`)."""
+
+
+def state_vector(layout: list[tuple[str, int, int]], reading: StepReading) -> np.ndarray:
+    """The state observation of `layout` (`obs_set_layout`) from one step's `reading`."""
+    obs = np.empty(layout[-1][2])
+    for element, start, stop in layout:
+        obs[start:stop] = READERS[element](reading)
+    return obs
 
 
 EXTRA_ELEMENTS: tuple[str, ...] = ("object_size", "touch")
