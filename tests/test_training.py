@@ -452,3 +452,15 @@ def test_a_run_directory_without_file_locks_says_so(tmp_path, monkeypatch, capsy
     monkeypatch.setattr(builtins, "__import__", no_fcntl)
     lock_run_dir(tmp_path / "run", "pid 1").close()
     assert "no fcntl file locks" in capsys.readouterr().err
+
+
+def test_checkpoints_of_older_versions_name_the_stream_class_where_it_was():
+    import pickle
+
+    from prosthetic_grasp.experiments.training.collection import Stream
+    from prosthetic_grasp.experiments.training.compat import read_streams
+
+    for module in ("prosthetic_grasp.experiments.training", "prosthetic_grasp.experiments.training.trainer"):
+        for name in ("_Stream", "Stream"):
+            assert read_streams(f"c{module}\n{name}\n.".encode()) is Stream  # the GLOBAL an old pickle holds
+    assert read_streams(pickle.dumps(("a", 1))) == ("a", 1)

@@ -49,6 +49,7 @@ from prosthetic_grasp.experiments.training.collection import (
     Stream,
     draw_expert_lead,
 )
+from prosthetic_grasp.experiments.training.compat import read_streams
 from prosthetic_grasp.experiments.training.config import TrainConfig
 from prosthetic_grasp.experiments.training.run_dir import RunDirError, default_run_dir, lock_run_dir, read_run_config
 from prosthetic_grasp.experiments.training.trained_policy import policy_payload
@@ -80,18 +81,6 @@ def sac_settings(config: TrainConfig) -> SACSettings:
         critic_layer_norm=config.critic_layer_norm, bf16=config.bf16, bc_weight=config.bc_weight,
         initial_alpha=INITIAL_ALPHA,
     )  # fmt: skip
-
-
-_Stream = Stream  # the class the checkpoints of before collection.py (2026-12-17) name for their streams
-
-
-class _StreamUnpickler(pickle.Unpickler):
-    """Reads the streams of checkpoints from before 0.3.0, when this module was experiments/training.py."""
-
-    def find_class(self, module: str, name: str) -> Any:
-        if module == "prosthetic_grasp.experiments.training":
-            module = __name__
-        return super().find_class(module, name)
 
 
 class Trainer:
@@ -280,7 +269,7 @@ class Trainer:
         return streams, self.starts_rng.bit_generator.state, self.actor_generator.get_state()
 
     def _load_collection(self, streams: bytes, starts_rng: Mapping[str, Any], actor_generator: torch.Tensor) -> None:
-        agent_stream, expert_stream = _StreamUnpickler(io.BytesIO(streams)).load()
+        agent_stream, expert_stream = read_streams(streams)
         self.collector.agent_stream, self.collector.expert_stream = agent_stream, expert_stream
         self.starts_rng.bit_generator.state = starts_rng
         self.actor_generator.set_state(actor_generator)
