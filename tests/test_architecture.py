@@ -75,3 +75,47 @@ def test_the_controller_runtime_needs_no_torch():
     modules = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
     modules |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
     assert not {m for m in modules if m.split(".")[0] in ("torch", "mujoco", "gymnasium")}
+
+
+def _module_file(dotted: str) -> str | None:
+    """The file of a package module (`env.hands` -> env/hands.py, `env` -> env/__init__.py), None if none."""
+    rel = dotted.replace(".", "/")
+    for candidate in (f"{rel}.py", f"{rel}/__init__.py"):
+        if (PACKAGE / candidate).exists():
+            return candidate
+    return None
+
+
+def _module_imports(path: Path) -> set[str]:
+    """The package modules a file imports, at any depth (`from PACKAGE import module` names the module)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            dotted = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            dotted = [f"{node.module}.{a.name}" if _module_file(f"{node.module}.{a.name}".removeprefix(
+                "prosthetic_grasp.")) else node.module for a in node.names]  # fmt: skip
+        else:
+            continue
+        for name in dotted:
+            if name.startswith("prosthetic_grasp."):
+                file = _module_file(name.removeprefix("prosthetic_grasp."))
+                if file:
+                    found.add(file)
+    return found
+
+
+def test_no_module_imports_itself_through_others():
+    graph = {str(p.relative_to(PACKAGE)): _module_imports(p) for p in PACKAGE.rglob("*.py")}
+    cycles = []
+    for start in graph:  # a path back to `start` along the imports, if any
+        stack, seen = [(start, [start])], set()
+        while stack:
+            node, path = stack.pop()
+            for nxt in graph.get(node, ()):
+                if nxt == start:
+                    cycles.append(" -> ".join([*path, start]))
+                elif nxt not in seen:
+                    seen.add(nxt)
+                    stack.append((nxt, [*path, nxt]))
+    assert not cycles, cycles[0]

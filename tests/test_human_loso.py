@@ -14,6 +14,7 @@ from prosthetic_grasp.experiments.studies.human_loso import (
     DEFAULT_BASE,
     _member,
     _reach_seeds,
+    held_out_subject,
     make_trials,
     study_options,
     take_oracle_tables,
@@ -45,7 +46,7 @@ def test_each_fold_trains_on_every_other_subject():
     assert {t.seed for t in trials} == {0, 1}
     for t in trials:
         training = dict(t.overrides)["subjects"].split(",")
-        assert t.test_subjects not in training and len(training) == 2
+        assert held_out_subject(t) not in training and len(training) == 2
 
 
 def test_human_preset_trains_on_every_shipped_subject_with_the_reach_expert():

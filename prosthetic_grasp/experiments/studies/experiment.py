@@ -129,7 +129,8 @@ def run_experiment(
         base = spec_base = {**human_loso.DEFAULT_BASE, **base}
         try:
             study = human_loso.study_options(base)
-            trials = human_loso.make_trials(human_loso.study_subjects(study), seeds, checkpoint)
+            trials = human_loso.make_trials(human_loso.study_subjects(study), seeds)
+            after: sweeps.AfterTraining | None = human_loso.HeldOutTest(checkpoint)
         except human_loso.LosoError as exc:
             raise ExperimentError(str(exc)) from None
         base = {k: v for k, v in base.items() if k != "subjects"}  # each fold sets its own
@@ -137,7 +138,7 @@ def run_experiment(
         if checkpoint != "final":
             raise ExperimentError(f"--checkpoint {checkpoint} chooses the policy of the held-out test: it is for "
                                   "human-loso; a figure plots every test of its trials")  # fmt: skip
-        trials = sweeps.make_trials(name, seeds)
+        trials, after = sweeps.make_trials(name, seeds), None
     _check_request(name, trials, base, out, sources, report_only)
     try:
         sweeps.check_or_write_spec(out, sweeps.sweep_spec(name, seeds, spec_base))
@@ -151,7 +152,7 @@ def run_experiment(
         _build_oracle(out, study, workers, progress)
     report.reused = sweeps.reuse_finished(out, trials, base, sources)
 
-    finished = sum(sweeps.is_finished(out, t) for t in trials)
+    finished = sum(sweeps.is_finished(out, t, after) for t in trials)
     bar = tqdm(total=len(trials), initial=finished, unit="trial", desc=name, disable=report_only or not progress)
     try:
         if report_only:
@@ -160,18 +161,18 @@ def run_experiment(
             from prosthetic_grasp.experiments.studies.ray_engine import RayEngineError, run_ray
 
             try:
-                results = run_ray(out, trials, base, workers, address, on_done=lambda r: bar.update(1))
+                results = run_ray(out, trials, base, workers, address, on_done=lambda r: bar.update(1), after=after)
             except RayEngineError as exc:
                 raise ExperimentError(str(exc)) from None
         else:
-            results = sweeps.run_local(out, trials, base, workers, on_done=lambda r: bar.update(1))
+            results = sweeps.run_local(out, trials, base, workers, on_done=lambda r: bar.update(1), after=after)
     finally:
         bar.close()
     report.failed = [r for r in results if r["status"] == "failed"]
-    report.finished = sum(sweeps.is_finished(out, t) for t in trials)
-    _write_results(report, name, trials)
-    if name == human_loso.NAME:
-        report.held_out = human_loso.loso_summary(out, trials, base)
+    report.finished = sum(sweeps.is_finished(out, t, after) for t in trials)
+    _write_results(report, name, trials, after)
+    if isinstance(after, human_loso.HeldOutTest):
+        report.held_out = human_loso.loso_summary(out, trials, base, after)
         report.files += human_loso.write_report(out, report.held_out)
     return report
 
@@ -186,10 +187,11 @@ def _build_oracle(out: Path, study: Any, workers: int, progress: bool) -> None:
         bar.close()
 
 
-def _write_results(report: ExperimentReport, name: str, trials: list[sweeps.Trial]) -> None:
+def _write_results(report: ExperimentReport, name: str, trials: list[sweeps.Trial],
+                   after: sweeps.AfterTraining | None) -> None:  # fmt: skip
     """results.csv always; summary.json, summary.md and the figure once a trial has finished."""
     out = report.out
-    rows = sweeps.collect_results(out, trials)
+    rows = sweeps.collect_results(out, trials, after)
     sweeps.write_results_csv(rows, out / "results.csv")
     report.files = [out / "results.csv"]
     if rows:

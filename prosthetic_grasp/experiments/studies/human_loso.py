@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import json
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +34,7 @@ from prosthetic_grasp.experiments.studies.solvability import (
     read_table,
 )
 from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
-from prosthetic_grasp.experiments.studies.sweeps import TEST_CHECKPOINTS, Trial, held_out_file, trial_config, trial_dir
+from prosthetic_grasp.experiments.studies.sweeps import Trial, trial_config, trial_dir
 from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, member_index
 
 NAME = "human-loso"
@@ -41,6 +42,9 @@ DEFAULT_BASE: dict[str, Any] = {"preset": "human"}
 """A fold's training settings unless the request says otherwise: the real-reach recipe."""
 
 HELD_OUT_FIELDS = ("reach", "subject", "seed", "success", "outcome", "return")
+TEST_CHECKPOINTS: tuple[str, ...] = ("final", "best")
+"""Which policy of a trial the held-out test runs: the last, or the one its own tests chose (best_policy.pt)."""
+FOLD_PREFIX = "holdout-"  # a fold's setting: holdout-<the subject it leaves out>
 FAILURES = OUTCOMES[1:]
 
 
@@ -70,17 +74,39 @@ def study_subjects(options: EnvOptions) -> list[str]:
     return subjects
 
 
-def make_trials(subjects: Sequence[str], seeds: int, checkpoint: str = "final") -> list[Trial]:
-    """One trial per held-out subject and seed, seed by seed, each tested on its subject with `checkpoint`."""
-    if checkpoint not in TEST_CHECKPOINTS:
-        raise LosoError(f"unknown checkpoint {checkpoint!r} for the held-out test; choose "
-                        f"{' or '.join(TEST_CHECKPOINTS)}")  # fmt: skip
-    return [
-        Trial(f"holdout-{held}", (("subjects", ",".join(s for s in subjects if s != held)),), seed, test_subjects=held,
-              test_checkpoint=checkpoint)
-        for seed in range(seeds)
-        for held in subjects
-    ]  # fmt: skip
+def make_trials(subjects: Sequence[str], seeds: int) -> list[Trial]:
+    """One trial per held-out subject and seed, seed by seed: it trains on every other subject."""
+    return [Trial(f"{FOLD_PREFIX}{held}", (("subjects", ",".join(s for s in subjects if s != held)),), seed)
+            for seed in range(seeds) for held in subjects]  # fmt: skip
+
+
+def held_out_subject(trial: Trial) -> str:
+    """The subject a fold's trial leaves out (and is tested on)."""
+    return trial.setting.removeprefix(FOLD_PREFIX)
+
+
+@dataclass(frozen=True)
+class HeldOutTest:
+    """The study's step after training (sweeps.AfterTraining): the fold's final policy, or its best checkpoint,
+    once on every reach of its held-out subject, into `file` in the trial's directory."""
+
+    checkpoint: str = "final"
+
+    def __post_init__(self) -> None:
+        if self.checkpoint not in TEST_CHECKPOINTS:
+            raise LosoError(f"unknown checkpoint {self.checkpoint!r} for the held-out test; choose "
+                            f"{' or '.join(TEST_CHECKPOINTS)}")  # fmt: skip
+
+    @property
+    def file(self) -> str:
+        """held_out.csv for the final policy, held_out_<checkpoint>.csv for another."""
+        return "held_out.csv" if self.checkpoint == "final" else f"held_out_{self.checkpoint}.csv"
+
+    def is_done(self, out: Path, trial: Trial) -> bool:
+        return (trial_dir(out, trial) / self.file).exists()
+
+    def __call__(self, out: Path, trial: Trial, base: dict[str, Any]) -> dict[str, Any]:
+        return {"held_out_success": test_held_out(trial_dir(out, trial), trial, base, self)}
 
 
 def _reach_seeds(options: EnvOptions) -> dict[str, int]:
@@ -88,15 +114,15 @@ def _reach_seeds(options: EnvOptions) -> dict[str, int]:
     return {r.name: GRASP_POINT_SEED + i for i, r in enumerate(options.replace(subjects="").human_reaches())}
 
 
-def test_held_out(run_dir: Path, trial: Trial, base: dict[str, Any]) -> float:
-    """Run the trial's final (or best) policy once on each held-out reach; writes its `held_out_file`, returns the
+def test_held_out(run_dir: Path, trial: Trial, base: dict[str, Any], test: HeldOutTest) -> float:
+    """Run the trial's final (or best) policy once on each held-out reach; writes the test's file, returns the
     success rate."""
     from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
 
     config = trial_config(trial, base)
-    policy = load_run_policy(run_dir, trial.test_checkpoint)
-    rows = held_out_episodes(policy, config.env, trial.test_subjects, trial.seed)
-    atomic_write_csv(run_dir / held_out_file(trial), rows, HELD_OUT_FIELDS)
+    policy = load_run_policy(run_dir, test.checkpoint)
+    rows = held_out_episodes(policy, config.env, held_out_subject(trial), trial.seed)
+    atomic_write_csv(run_dir / test.file, rows, HELD_OUT_FIELDS)
     return float(np.mean([r["success"] for r in rows]))
 
 
@@ -180,7 +206,7 @@ def _rate(successes: Sequence[float]) -> dict[str, Any]:
     return {"rate": k / n if n else None, "ci95": list(wilson_interval(k, n)), "n": n}
 
 
-def loso_summary(out: Path, trials: Sequence[Trial], base: dict[str, Any]) -> dict[str, Any]:
+def loso_summary(out: Path, trials: Sequence[Trial], base: dict[str, Any], test: HeldOutTest) -> dict[str, Any]:
     """Per held-out subject: the learned policy (all seeds' tests pooled), the fixed expert and the oracle, over all
     reaches and over solvable ones, and how the learned policy failed; then the mean over subjects."""
     expert = trial_config(trials[0], base).expert
@@ -190,12 +216,12 @@ def loso_summary(out: Path, trials: Sequence[Trial], base: dict[str, Any]) -> di
         oracle |= {r["reach"]: r for r in read_table(path)}
     tests: dict[str, list[dict[str, Any]]] = {}
     for t in trials:
-        path = trial_dir(out, t) / held_out_file(t)
+        path = trial_dir(out, t) / test.file
         if path.exists():
             with open(path, newline="") as f:
-                tests.setdefault(t.test_subjects, []).extend(csv.DictReader(f))
+                tests.setdefault(held_out_subject(t), []).extend(csv.DictReader(f))
     subjects: dict[str, Any] = {}
-    for subject in sorted({t.test_subjects for t in trials}):
+    for subject in sorted({held_out_subject(t) for t in trials}):
         rows = tests.get(subject, [])
         reaches = [r for r in oracle.values() if r["subject"] == subject]
         solvable = {r["reach"] for r in reaches if r["solvable"]}
@@ -221,7 +247,7 @@ def loso_summary(out: Path, trials: Sequence[Trial], base: dict[str, Any]) -> di
     columns = ("learned", "learned_solvable", "expert", "expert_solvable", "paper_expert", "oracle")
     tested = [e for e in subjects.values() if e["learned"]["n"] and "oracle" in e]  # folds with every column
     mean = {c: float(np.mean(v)) for c in columns if (v := [e[c]["rate"] for e in tested if e[c]["rate"] is not None])}
-    return {"expert": expert, "expert_member": FAMILY[member], "checkpoint": trials[0].test_checkpoint,
+    return {"expert": expert, "expert_member": FAMILY[member], "checkpoint": test.checkpoint,
             "subjects": subjects, "mean_over_subjects": mean, "folds_in_mean": len(tested),
             "complete": len(tested) == len(subjects)}  # fmt: skip
 

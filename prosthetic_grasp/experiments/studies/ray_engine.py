@@ -16,7 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from prosthetic_grasp.experiments.studies.sweeps import Trial, is_finished, run_trial
+from prosthetic_grasp.experiments.studies.sweeps import AfterTraining, Trial, is_finished, run_trial
 
 
 class RayEngineError(RuntimeError):
@@ -64,20 +64,22 @@ def run_ray(
     workers: int,
     address: str | None = None,
     on_done: Callable[[dict[str, Any]], None] | None = None,
+    after: AfterTraining | None = None,
 ) -> list[dict[str, Any]]:
-    """Run the unfinished trials as Ray Tune trials, at most `workers` at once, one CPU each."""
+    """Run the unfinished trials as Ray Tune trials, at most `workers` at once, one CPU each, each followed by
+    the study's `after` step."""
     from ray import tune
 
     out = Path(out).resolve()
-    results = [{"trial": t.name, "status": "skipped"} for t in trials if is_finished(out, t)]
-    pending = [t for t in trials if not is_finished(out, t)]
+    results = [{"trial": t.name, "status": "skipped"} for t in trials if is_finished(out, t, after)]
+    pending = [t for t in trials if not is_finished(out, t, after)]
     if not pending:
         return results
     cpus = connect(address, workers)
     by_name = {t.name: t for t in pending}
 
     def trainable(config: dict[str, Any]) -> None:
-        result = run_trial(out, by_name[config["trial"]], base)
+        result = run_trial(out, by_name[config["trial"]], base, after)
         tune.report({k: v for k, v in result.items() if isinstance(v, int | float | str)})
 
     import ray

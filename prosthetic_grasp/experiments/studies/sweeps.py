@@ -1,4 +1,5 @@
-"""The paper's figure experiments as resumable sweeps of training trials over settings and seeds.
+"""Resumable sweeps of training trials over settings and seeds: the paper's figure experiments, and the engine
+other studies plug into (`AfterTraining`: what a study does with a trial once it is trained).
 
 A trial is one training run directory `OUT/trials/<setting>-seed<seed>`: a finished trial (its
 `policy.pt` exists) is skipped and, like every finished run, keeps only its newest checkpoint (enough to
@@ -17,7 +18,7 @@ from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, wait
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 from prosthetic_grasp.experiments.atomic_files import atomic_write_csv, atomic_write_text
 from prosthetic_grasp.experiments.studies.process_pool import worker_pool
@@ -33,25 +34,16 @@ EXPERIMENTS: dict[str, list[tuple[str, dict[str, Any]]]] = {
 }
 """Settings of each figure: a label and the config overrides that make it."""
 
-HELD_OUT_FILE = "held_out.csv"
-"""In a trial with held-out subjects: one row per held-out reach, how its final policy did there
-(`held_out_file`: `held_out_best.csv` for its best checkpoint)."""
-
-TEST_CHECKPOINTS: tuple[str, ...] = ("final", "best")
-"""Which policy of a trial the held-out test runs: the last, or the one its own tests chose (best_policy.pt)."""
-
 RESULT_FIELDS = ("setting", "seed", "epoch", "agent_episodes", "frames", "test_return", "test_success")
 
 
 @dataclass(frozen=True)
 class Trial:
-    """One setting at one seed; with `test_subjects`, also tested on those subjects' reaches once trained."""
+    """One setting at one seed."""
 
     setting: str
     overrides: tuple[tuple[str, Any], ...]
     seed: int
-    test_subjects: str = ""
-    test_checkpoint: str = "final"  # with test_subjects: the policy tested on them (TEST_CHECKPOINTS)
 
     @property
     def name(self) -> str:
@@ -81,15 +73,22 @@ def is_trained(out: Path, trial: Trial) -> bool:
     return (trial_dir(out, trial) / "policy.pt").exists()
 
 
-def held_out_file(trial: Trial) -> str:
-    """The file of a trial's held-out test: HELD_OUT_FILE for its final policy, held_out_<checkpoint>.csv else."""
-    return HELD_OUT_FILE if trial.test_checkpoint == "final" else f"held_out_{trial.test_checkpoint}.csv"
+class AfterTraining(Protocol):
+    """What a study does with each trial once it is trained, in the worker that trained it (leave one subject
+    out: test it on the held-out subject). Picklable: it travels to the worker processes and Ray."""
+
+    def is_done(self, out: Path, trial: Trial) -> bool:
+        """Whether the step has already run for this trial (its files are there)."""
+        ...
+
+    def __call__(self, out: Path, trial: Trial, base: dict[str, Any]) -> dict[str, Any]:
+        """Run it; returns what to add to the trial's result."""
+        ...
 
 
-def is_finished(out: Path, trial: Trial) -> bool:
-    """Trained and, where the trial has a held-out test, tested."""
-    done = is_trained(out, trial)
-    return done and (not trial.test_subjects or (trial_dir(out, trial) / held_out_file(trial)).exists())
+def is_finished(out: Path, trial: Trial, after: AfterTraining | None = None) -> bool:
+    """Trained and, where the study does something after training, done with that too."""
+    return is_trained(out, trial) and (after is None or after.is_done(out, trial))
 
 
 IMPLEMENTATION_FIELDS = ("torch_threads",)
@@ -145,29 +144,27 @@ def reuse_finished(out: Path, trials: list[Trial], base: dict[str, Any], sources
     return reused
 
 
-def run_trial(out: Path, trial: Trial, base: dict[str, Any]) -> dict[str, Any]:
-    """Train (or resume) one trial to its budget, then test it on its held-out subjects if it has any; returns
-    where it ended. Runs in a worker process."""
-    from prosthetic_grasp.experiments.studies.human_loso import test_held_out
+def run_trial(out: Path, trial: Trial, base: dict[str, Any], after: AfterTraining | None = None) -> dict[str, Any]:
+    """Train (or resume) one trial to its budget, then run the study's `after` step on it; returns where it
+    ended. Runs in a worker process."""
     from prosthetic_grasp.experiments.training.trainer import Trainer
 
-    run_dir = trial_dir(out, trial)
-    if is_finished(out, trial):
+    if is_finished(out, trial, after):
         return {"trial": trial.name, "status": "skipped"}
     result: dict[str, Any] = {"trial": trial.name, "status": "tested"}
     if not is_trained(out, trial):
-        trainer = Trainer(trial_config(trial, base), run_dir)
+        trainer = Trainer(trial_config(trial, base), trial_dir(out, trial))
         resumed = trainer.resume()
         row = trainer.run(progress=False)
         result = {"trial": trial.name, "status": "resumed" if resumed else "trained", "test_return": row["test_return"]}
-    if trial.test_subjects:
-        result["held_out_success"] = test_held_out(run_dir, trial, base)
+    if after is not None:
+        result |= after(out, trial, base)
     return result
 
 
-def _worker(out: Path, trial: Trial, base: dict[str, Any]) -> dict[str, Any]:
+def _worker(out: Path, trial: Trial, base: dict[str, Any], after: AfterTraining | None) -> dict[str, Any]:
     try:
-        return run_trial(out, trial, base)
+        return run_trial(out, trial, base, after)
     except Exception as exc:  # noqa: BLE001 - reported to the parent with the trial's name
         return {"trial": trial.name, "status": "failed", "error": f"{type(exc).__name__}: {exc}",
                 "traceback": traceback.format_exc()}  # fmt: skip
@@ -179,14 +176,15 @@ def run_local(
     base: dict[str, Any],
     workers: int,
     on_done: Callable[[dict[str, Any]], None] | None = None,
+    after: AfterTraining | None = None,
 ) -> list[dict[str, Any]]:
-    """Run trials in a local process pool (spawned workers, one torch thread each)."""
-    pending = [t for t in trials if not is_finished(out, t)]
-    results = [{"trial": t.name, "status": "skipped"} for t in trials if is_finished(out, t)]
+    """Run trials in a local process pool (spawned workers, one torch thread each), each followed by `after`."""
+    pending = [t for t in trials if not is_finished(out, t, after)]
+    results = [{"trial": t.name, "status": "skipped"} for t in trials if is_finished(out, t, after)]
     if not pending:
         return results
     with worker_pool(min(workers, len(pending))) as pool:
-        futures = {pool.submit(_worker, out, t, base) for t in pending}
+        futures = {pool.submit(_worker, out, t, base, after) for t in pending}
         while futures:
             done, futures = wait(futures, return_when=FIRST_COMPLETED)
             for f in done:
@@ -197,13 +195,13 @@ def run_local(
     return results
 
 
-def collect_results(out: Path, trials: list[Trial]) -> list[dict[str, Any]]:
+def collect_results(out: Path, trials: list[Trial], after: AfterTraining | None = None) -> list[dict[str, Any]]:
     """The tidy table: one row per test of each finished trial (an unfinished trial's last tests are not its
     final score, so it is left out until it finishes)."""
     rows = []
     for t in trials:
         metrics = trial_dir(out, t) / "metrics.csv"
-        if not is_finished(out, t) or not metrics.exists():
+        if not is_finished(out, t, after) or not metrics.exists():
             continue
         for r in csv.DictReader(metrics.open()):
             rows.append({
