@@ -83,11 +83,20 @@ def test_loso_on_a_lab_directory_reports_per_subject_and_resumes(lab, tmp_path, 
         assert (out / "oracle" / f"{subject}.csv").exists()
     summary = json.loads((out / "loso.json").read_text())
     assert summary["complete"] and set(summary["subjects"]) == {"01", "02"}
-    for entry in summary["subjects"].values():
+    oracle = {r["reach"]: r for s in ("01", "02") for r in csv.DictReader((out / "oracle" / f"{s}.csv").open())}
+    for subject, entry in summary["subjects"].items():
         assert entry["learned"]["n"] == 1 and entry["oracle"]["n"] == 1 and 0 <= entry["expert"]["rate"] <= 1
+        # the fixed rule a fold chooses on its training subject, measured on its held-out one
+        other = next(r for r in oracle.values() if r["subject"] != subject)
+        mine = next(r for r in oracle.values() if r["subject"] == subject)
+        chosen = entry["best_member_on_training_subjects"]["index"]
+        assert other["successes"][chosen] == max(other["successes"])
+        assert entry["fold_rule"]["rate"] == float(mine["successes"][chosen] == "1")
+        rule = max(entry["expert"]["rate"], entry["fold_rule"]["rate"])
+        assert (subject in summary["folds_below_the_rule"]) == (entry["learned"]["ci95"][1] < rule)
     table = (out / "loso.md").read_text()
     assert "\n| 01 | 1 |" in table and "\n| 02 | 1 |" in table and "mean over the 2 tested folds" in table
-    assert "of 2 folds" in table
+    assert "of 2 folds" in table and "fixed rule chosen on the fold's training subjects" in table
     assert (out / "loso.png").stat().st_size > 0
     before = {p: p.stat().st_mtime_ns for p in out.rglob("held_out.csv")}
     assert main(argv) == 0  # everything is done: nothing is trained or tested again

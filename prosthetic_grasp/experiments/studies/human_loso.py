@@ -235,21 +235,27 @@ def loso_summary(out: Path, trials: Sequence[Trial], base: dict[str, Any], test:
             "failures": {o: (sum(r["outcome"] == o for r in rows) / len(rows)) if rows else None for o in FAILURES},
         }  # fmt: skip
         others = [r for r in oracle.values() if r["subject"] != subject]
-        if others:  # the member a fold would pick on its own training subjects: is it the expert that was used?
-            best = int(np.argmax(member_success(others).mean(0)))
+        best = int(np.argmax(member_success(others).mean(0))) if others else None
+        if best is not None:  # the member a fold would pick on its own training subjects: is it the expert used?
             entry["best_member_on_training_subjects"] = {"index": best, "is_the_expert": best == member}
+        if reaches and best is not None:  # that member, a fixed rule chosen without the held-out subject
+            entry["fold_rule"] = _rate([float(r["successes"][best] == "1") for r in reaches])
         if reaches:
             entry["expert"] = _rate([float(r["successes"][member] == "1") for r in reaches])
             entry["expert_solvable"] = _rate([float(r["successes"][member] == "1") for r in reaches if r["solvable"]])
             entry["paper_expert"] = _rate([float(r["expert_success"]) for r in reaches])
             entry["oracle"] = _rate([float(r["solvable"]) for r in reaches])
         subjects[subject] = entry
-    columns = ("learned", "learned_solvable", "expert", "expert_solvable", "paper_expert", "oracle")
+    columns = ("learned", "learned_solvable", "expert", "expert_solvable", "fold_rule", "paper_expert", "oracle")
     tested = [e for e in subjects.values() if e["learned"]["n"] and "oracle" in e]  # folds with every column
+    for e in tested:  # below the better fixed rule by more than the learned rate's own 95 % interval?
+        rule = max(e["expert"]["rate"], e.get("fold_rule", e["expert"])["rate"])
+        e["below_the_rule"] = bool(e["learned"]["ci95"][1] < rule)
     mean = {c: float(np.mean(v)) for c in columns if (v := [e[c]["rate"] for e in tested if e[c]["rate"] is not None])}
     return {"expert": expert, "expert_member": FAMILY[member], "checkpoint": test.checkpoint,
             "subjects": subjects, "mean_over_subjects": mean, "folds_in_mean": len(tested),
-            "complete": len(tested) == len(subjects)}  # fmt: skip
+            "complete": len(tested) == len(subjects),
+            "folds_below_the_rule": [s for s, e in subjects.items() if e.get("below_the_rule")]}  # fmt: skip
 
 
 def _cell(rate: dict[str, Any] | None) -> str:
@@ -263,18 +269,21 @@ def markdown_table(summary: dict[str, Any]) -> str:
     """One row per held-out subject and a mean row: success with 95 % Wilson intervals, failures of the learned."""
     lines = [
         f"| held-out subject | seeds | learned, all reaches | learned, solvable | fixed expert ({summary['expert']}) "
-        "| expert, solvable | paper's expert | oracle (solvable) | learned: knocked over / never lifted / dropped |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| expert, solvable | fixed rule chosen on the fold's training subjects | paper's expert | oracle (solvable) "
+        "| learned: knocked over / never lifted / dropped |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
+    columns = ("learned", "learned_solvable", "expert", "expert_solvable", "fold_rule", "paper_expert", "oracle")
     for subject, e in summary["subjects"].items():
         failures = " / ".join("-" if v is None else f"{100 * v:.0f} %" for v in e["failures"].values())
-        cells = [_cell(e.get(c)) for c in ("learned", "learned_solvable", "expert", "expert_solvable",
-                                          "paper_expert", "oracle")]  # fmt: skip
+        cells = [_cell(e.get(c)) for c in columns]
         lines.append(f"| {subject} | {len(e['seeds'])} | " + " | ".join(cells) + f" | {failures} |")
     m = summary["mean_over_subjects"]
-    cells = [f"{100 * m[c]:.1f} %" if c in m else "-" for c in ("learned", "learned_solvable", "expert",
-                                                              "expert_solvable", "paper_expert", "oracle")]  # fmt: skip
+    cells = [f"{100 * m[c]:.1f} %" if c in m else "-" for c in columns]
     lines.append(f"| **mean over the {summary['folds_in_mean']} tested folds** | | " + " | ".join(cells) + " | |")
+    below = summary.get("folds_below_the_rule", [])
+    lines.append(f"\nFolds where the learned policy's 95 % interval lies wholly below the better of the two fixed "
+                 f"rules: {', '.join(below) if below else 'none'} (of {summary['folds_in_mean']} tested).")  # fmt: skip
     picks = [e["best_member_on_training_subjects"]["is_the_expert"] for e in summary["subjects"].values()
              if "best_member_on_training_subjects" in e]  # fmt: skip
     if picks:
