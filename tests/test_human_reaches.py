@@ -263,3 +263,12 @@ def test_evaluate_per_subject_gives_each_subject_its_rate_and_interval(tmp_path)
     assert "| subject | 01 |" in robustness_table(rows)
     with pytest.raises(ValueError, match="--per-subject needs recorded reaches"):
         run_per_subject(tmp_path, policy, EnvOptions(), episodes=1)
+
+
+def test_the_episodes_grasp_point_offset_is_in_its_world():
+    env = ProstheticGraspEnv(transport="human", reach_ids=["01_fl_02"])
+    offsets = [env.reset(seed=s)[1]["world"]["grasp_point_offset"] for s in range(5)]
+    bound = env.options.plane_offset
+    assert all(len(o) == 2 and max(map(abs, o)) <= bound for o in offsets) and len({tuple(o) for o in offsets}) == 5
+    assert env.reset(seed=3)[1]["world"]["grasp_point_offset"] == offsets[3]  # the draw follows the seed
+    assert "grasp_point_offset" not in ProstheticGraspEnv().reset(seed=0)[1]["world"]  # the model has none

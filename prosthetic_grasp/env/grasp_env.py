@@ -120,7 +120,8 @@ class ProstheticGraspEnv(gym.Env):
     `reach_ids` restrict the draw), stretches it `time_stretch` times in time, and replays it, orientation
     included, so that the palm centre passes through the grasp point at the recording's `reached` phase
     with its final approach along the palm normal (heading from `start_angle` as above); the grasp point
-    is shifted by U(-`plane_offset`, `plane_offset`) in x and y. See `env/reach_replay.py`.
+    is shifted by U(-`plane_offset`, `plane_offset`) in x and y (`info["world"]["grasp_point_offset"]`, m). See
+    `env/reach_replay.py`.
 
     `randomization` (a `DomainRandomization` or a dict of option -> (low, high)) varies the world at each
     reset: object size, mass, friction and shape; the reach's duration, speed profile, sideways start
@@ -449,6 +450,7 @@ class ProstheticGraspEnv(gym.Env):
         if self.reaches:
             self.current_reach = self.reaches[int(self.np_random.integers(len(self.reaches)))]
             offset = self.np_random.uniform(-self.options.plane_offset, self.options.plane_offset, size=2)
+            world["grasp_point_offset"] = [float(v) for v in offset]  # (m) the recorded path's, in info["world"]
             replay = self._user_path(self._replay(self.current_reach, grasp + np.array([*offset, 0.0]), yaw))
             start, quat = replay.position, replay.quat
             self.transport, self.episode_steps = replay, replay.n_steps

@@ -1,7 +1,7 @@
 """Is a reach's solvability a property of the reach? Two per-reach tables of the same recordings, each tried at
 its own grasp point (`prosthetic-grasp solvable --seed A` and `--seed B`), compared member by member.
 
-    python scripts/solvable_stability.py docs/data/human-reaches/solvable_reaches.csv \
+    python scripts/analyses/solvable_stability.py docs/data/human-reaches/solvable_reaches.csv \
         docs/data/human-reaches/solvable_reaches_seed71000000.csv
 
 Per subject: the oracle (some member grasps) on each table and on both, the fixed member (best on all of the

@@ -1,7 +1,7 @@
 """Closing rules beyond the expert family, tried on every shipped reach (docs/results.md, "Rules beyond the family").
 
-    python scripts/closing_rules.py '{"tau": [0.0, 0.15, 0.3]}' --workers 2
-    python scripts/closing_rules.py '{"opening_gain": [0.5, 1.0, 1.5, 2.0], "h_open": [0.0, 0.1]}' --workers 2
+    python scripts/analyses/closing_rules.py '{"tau": [0.0, 0.15, 0.3]}' --workers 2
+    python scripts/analyses/closing_rules.py '{"opening_gain": [0.5, 1.0, 1.5, 2.0], "h_open": [0.0, 0.1]}' --workers 2
 
 Each member is the `reach` expert (eq. 5: K 4, fully open, h_closed 1, d_c 0.3, 12 cm) with the given changes:
 `tau` (s) also closes once the time to contact, distance over approach speed (the distance's decrease per

@@ -1,6 +1,6 @@
 """Speed of reach for the learned policies of a leave-one-subject-out study (docs/results.md, "Speed of reach").
 
-    python scripts/loso_speed.py runs/human-loso-residual --stretches 1.5,2.0,2.5,3.0 --workers 2 \\
+    python scripts/analyses/loso_speed.py runs/human-loso-residual --stretches 1.5,2.0,2.5,3.0 --workers 2 \\
         --out docs/data/human-loso-residual/speed.json \\
         --tables 1.5=docs/data/human-reaches/solvable_reaches_stretch1.5.csv,...
 

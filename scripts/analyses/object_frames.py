@@ -1,6 +1,6 @@
 """A picture of each catalogue item lifted by the expert-family member best on it (docs/img/daily_objects_oracle.png).
 
-    python scripts/object_frames.py docs/img/daily_objects_oracle.png
+    python scripts/analyses/object_frames.py docs/img/daily_objects_oracle.png
 
 The expert "object" (expert/scripted_expert.py: OBJECT_MEMBERS, the member with the highest success on each item
 in `prosthetic-grasp solvable --objects ycb`) runs up to 20 episodes per item (seeds 0-19); the last frame of its
@@ -26,5 +26,5 @@ def main(out: str) -> int:
 
 if __name__ == "__main__":
     if len(sys.argv) != 2:
-        sys.exit("usage: python scripts/object_frames.py OUT.png")
+        sys.exit("usage: python scripts/analyses/object_frames.py OUT.png")
     sys.exit(main(sys.argv[1]))

@@ -1,7 +1,7 @@
 """Overall rates of a `prosthetic-grasp solvable` table: the paper's expert, the `reach` rule, the member best on
 the training subjects, and the oracle (any member), each with its 95 % Wilson interval.
 
-    python scripts/solvable_summary.py TABLE.csv [TABLE.csv ...] [--train-subjects 01,02,03,04,05,06]
+    python scripts/analyses/solvable_summary.py TABLE.csv [TABLE.csv ...] [--train-subjects 01,02,03,04,05,06]
 """
 
 from __future__ import annotations

@@ -1,7 +1,9 @@
-"""The closing-time map (scripts/closing_time_map.sh) as a table and a figure: the `reach` rule's success on all 512
-recorded reaches against the fingers' closing time, for each user model and carry, with 95 % Wilson intervals.
+"""The closing-time map (scripts/analyses/closing_time_map.sh) as a table and a figure: the `reach` rule's
+success on all 512 recorded reaches against the fingers' closing time, for each user model and carry, with 95 %
+Wilson intervals.
 
-    python scripts/closing_time_plot.py [--data docs/data/closing-time-map] [--png docs/img/closing_time_map.png]
+    python scripts/analyses/closing_time_plot.py [--data docs/data/closing-time-map] \
+        [--png docs/img/closing_time_map.png]
 
 Prints the Markdown table (also written to DATA/table.md) and writes the figure.
 """

@@ -2,8 +2,8 @@
 out: for each reach of the held-out subject, the member that grasped most often among the k reaches of the other
 seven subjects nearest in the chosen features, scored on that reach's row of the per-reach table.
 
-    python scripts/member_chooser.py --features causal --distance 0.12
-    python scripts/member_chooser.py --features ending          # what only the reach's end tells (not causal)
+    python scripts/analyses/member_chooser.py --features causal --distance 0.12
+    python scripts/analyses/member_chooser.py --features ending          # what only the reach's end tells (not causal)
 
 Causal features are measured on the recording up to the first sample within `--distance` of the palm's
 position at `reached` (the expert's closing distance is 12 cm): time since the start, speed there, its peak
@@ -26,7 +26,7 @@ from prosthetic_grasp.env.human_reaches import HumanReach, load_reaches
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.studies.solvability import GRASP_POINT_SEED, member_success, reach_env, read_table
 
-TABLE = Path(__file__).resolve().parents[1] / "docs/data/human-reaches/solvable_reaches.csv"
+TABLE = Path(__file__).resolve().parents[2] / "docs/data/human-reaches/solvable_reaches.csv"
 
 
 def causal_features(reach: HumanReach, distance: float) -> list[float]:
@@ -55,21 +55,9 @@ def ending_features(reach: HumanReach) -> list[float]:
 def grasp_offset(reach: str, seed: int) -> list[float]:
     """The table-plane offset (m) of the recorded path's grasp point from the object's in the episode of `seed`."""
     env = reach_env(EnvOptions(transport="human"), reach)
-    seen = {}
-    make_transport, replay = env._make_transport, env._replay
-
-    def capture_grasp(world, start, grasp, yaw):  # noqa: ANN001, ANN202
-        seen["grasp"] = grasp
-        return make_transport(world, start, grasp, yaw)
-
-    def capture_replay(recording, grasp_point, heading):  # noqa: ANN001, ANN202
-        seen["point"] = grasp_point
-        return replay(recording, grasp_point, heading)
-
-    env._make_transport, env._replay = capture_grasp, capture_replay  # type: ignore[method-assign]
-    env.reset(seed=seed)
+    _, info = env.reset(seed=seed)
     env.close()
-    return list(np.asarray(seen["point"] - seen["grasp"])[:2])
+    return list(info["world"]["grasp_point_offset"])
 
 
 def choose(features: np.ndarray, successes: np.ndarray, subjects: np.ndarray, k: int) -> dict[str, tuple]:

@@ -4,7 +4,7 @@
 # (the `replay` user's files carry no suffix: they were written before the user models existed).
 # Settings already written are kept, so the script resumes; two settings run at a time (JOBS=2).
 # Run from the repository root, environment active:
-#   bash scripts/closing_time_map.sh
+#   bash scripts/analyses/closing_time_map.sh
 set -euo pipefail
 out=docs/data/closing-time-map
 mkdir -p "$out"

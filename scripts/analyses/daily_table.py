@@ -1,10 +1,10 @@
 """The per-object table of docs/results.md ("A generalist"): policies of several seeds side by side per item.
 
-    python scripts/daily_table.py docs/data/objects/solvable_objects.csv \\
+    python scripts/analyses/daily_table.py docs/data/objects/solvable_objects.csv \\
         generalist=docs/data/daily/daily-seed0-objects.json,docs/data/daily/daily-seed1-objects.json,... \\
         paper-world=docs/data/daily/fast-seed0-objects.json,...
 
-    python scripts/daily_table.py --grid generalist=docs/data/daily/daily-seed0-robustness.json,...
+    python scripts/analyses/daily_table.py --grid generalist=docs/data/daily/daily-seed0-robustness.json,...
 
 Each JSON is a run's RUN_DIR/objects.json (`prosthetic-grasp evaluate RUN --per-object`; the same seeds for every
 run). Columns: the oracle of the expert family (from the `solvable --objects` table: the seeds the object expert
@@ -108,5 +108,5 @@ if __name__ == "__main__":
     if len(sys.argv) >= 3 and sys.argv[1] == "--grid":
         sys.exit(grid(sys.argv[2:]))
     if len(sys.argv) < 3:
-        sys.exit("usage: python scripts/daily_table.py SOLVABLE_OBJECTS.csv LABEL=objects.json[,...] ...")
+        sys.exit("usage: python scripts/analyses/daily_table.py SOLVABLE_OBJECTS.csv LABEL=objects.json[,...] ...")
     sys.exit(main(sys.argv[1], sys.argv[2:]))
