@@ -306,5 +306,3 @@ def validate(c: TrainConfig) -> None:
         _check_dataset(c)
     if c.beta > 0 and c.expert_steps == 0 and not c.expert_dataset:
         raise ConfigError(f"beta={c.beta} needs expert transitions: set expert_steps >= 1 or beta=0")
-    if c.beta < 1 and c.policy_steps == 0:
-        raise ConfigError("beta < 1 needs agent transitions: policy_steps >= 1")
