@@ -1,5 +1,5 @@
-"""The fast update and the options beyond the paper: hand-derived gradients equal autograd's, the Q-filter,
-bfloat16, expert-state starts, and the refusals of options that cannot work together."""
+"""The options beyond the paper: twin critics with LayerNorm, the Q-filtered behaviour cloning and its gradients,
+bfloat16, expert-state starts, the fast preset, and the refusals of options that cannot work together."""
 
 import itertools
 
