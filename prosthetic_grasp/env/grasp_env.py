@@ -95,9 +95,10 @@ class ProstheticGraspEnv(gym.Env):
     O0 52 (position 25, velocity 23, r_rel 3, |r_rel| 1), O1 49 (position, velocity, |r_rel,xy|),
     O2 26 (position, closure), O3 4 (r_rel, closure), O4 5 (r_rel, |r_rel|, closure),
     O5 2 (closure, normalized distance). O6 is a `Dict`: "image", the palm camera's uint8
-    (image_size, image_size, 3 | 1 | 4) for image_channels rgb | depth | rgbd, and "sensed" (32,), what the
+    (image_size, image_size, 3 | 1 | 4) for image_channels rgb | depth | rgbd, and "sensed" (38,), what the
     hand itself measures: 11 joint angles, 11 joint velocities, the hand's linear and angular velocity and
-    the gravity direction in its own frame (an IMU), and closure; no object pose, no distance. position = 11 hand
+    the gravity direction in its own frame (an IMU), closure, and a pressure reading at each of its six touch
+    sites (32 values for a hand that declares none); no object pose, no distance. position = 11 hand
     joint angles, hand position and quaternion, object position and quaternion; velocity = 11 joint
     velocities, hand linear and angular velocity, object linear and angular velocity; r_rel = object
     minus palm centre (m); closure h in [0, 1] is the largest normalized flexion of the proximal joints.

@@ -42,8 +42,9 @@ MIN_JERK_ONLY: tuple[str, ...] = ("transport_duration", "speed_profile", "latera
 """Randomization options of the minimum-jerk model; a recorded reach brings its own."""
 OBSERVATION_LAYOUT: tuple[str, ...] = ("obs_set", "obs_extra", "object_size_error", "obs_history", "obs_history_step")
 """Options that shape only the policy's state observation, not the world (the scripted experts read their own)."""
-POLICY_INPUT: tuple[str, ...] = ("obs_set", "obs_extra", "obs_history", "obs_history_step")
-"""Options that set what a trained policy takes in: fixed for its run (`for_run`)."""
+POLICY_INPUT: tuple[str, ...] = tuple(name for name in OBSERVATION_LAYOUT if name != "object_size_error")
+"""Options that set what a trained policy takes in: fixed for its run (`for_run`). The size estimate's error is
+the world's, not the input's: a policy may be tested with another."""
 
 
 WORLDS: dict[str, dict[str, Any]] = {

@@ -45,6 +45,9 @@ HELD_OUT_FIELDS = ("reach", "subject", "seed", "success", "outcome", "return")
 TEST_CHECKPOINTS: tuple[str, ...] = ("final", "best")
 """Which policy of a trial the held-out test runs: the last, or the one its own tests chose (best_policy.pt)."""
 FOLD_PREFIX = "holdout-"  # a fold's setting: holdout-<the subject it leaves out>
+COLUMNS: tuple[str, ...] = ("learned", "learned_solvable", "expert", "expert_solvable", "fold_rule", "paper_expert",
+                            "oracle")  # fmt: skip
+"""The rates of each held-out subject that the report averages over folds and tabulates, in the table's order."""
 FAILURES = OUTCOMES[1:]
 
 
@@ -246,12 +249,11 @@ def loso_summary(out: Path, trials: Sequence[Trial], base: dict[str, Any], test:
             entry["paper_expert"] = _rate([float(r["expert_success"]) for r in reaches])
             entry["oracle"] = _rate([float(r["solvable"]) for r in reaches])
         subjects[subject] = entry
-    columns = ("learned", "learned_solvable", "expert", "expert_solvable", "fold_rule", "paper_expert", "oracle")
     tested = [e for e in subjects.values() if e["learned"]["n"] and "oracle" in e]  # folds with every column
     for e in tested:  # below the better fixed rule by more than the learned rate's own 95 % interval?
         rule = max(e["expert"]["rate"], e.get("fold_rule", e["expert"])["rate"])
         e["below_the_rule"] = bool(e["learned"]["ci95"][1] < rule)
-    mean = {c: float(np.mean(v)) for c in columns if (v := [e[c]["rate"] for e in tested if e[c]["rate"] is not None])}
+    mean = {c: float(np.mean(v)) for c in COLUMNS if (v := [e[c]["rate"] for e in tested if e[c]["rate"] is not None])}
     return {"expert": expert, "expert_member": FAMILY[member], "checkpoint": test.checkpoint,
             "subjects": subjects, "mean_over_subjects": mean, "folds_in_mean": len(tested),
             "complete": len(tested) == len(subjects),
@@ -273,13 +275,12 @@ def markdown_table(summary: dict[str, Any]) -> str:
         "| learned: knocked over / never lifted / dropped |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    columns = ("learned", "learned_solvable", "expert", "expert_solvable", "fold_rule", "paper_expert", "oracle")
     for subject, e in summary["subjects"].items():
         failures = " / ".join("-" if v is None else f"{100 * v:.0f} %" for v in e["failures"].values())
-        cells = [_cell(e.get(c)) for c in columns]
+        cells = [_cell(e.get(c)) for c in COLUMNS]
         lines.append(f"| {subject} | {len(e['seeds'])} | " + " | ".join(cells) + f" | {failures} |")
     m = summary["mean_over_subjects"]
-    cells = [f"{100 * m[c]:.1f} %" if c in m else "-" for c in columns]
+    cells = [f"{100 * m[c]:.1f} %" if c in m else "-" for c in COLUMNS]
     lines.append(f"| **mean over the {summary['folds_in_mean']} tested folds** | | " + " | ".join(cells) + " | |")
     below = summary.get("folds_below_the_rule", [])
     lines.append(f"\nFolds where the learned policy's 95 % interval lies wholly below the better of the two fixed "

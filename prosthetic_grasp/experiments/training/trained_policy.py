@@ -57,8 +57,8 @@ class TrainedPolicy:
         self.obs_clip = float(payload["obs_clip"])
         self.n_obs, self.n_act = n_obs, n_act
         # A residual policy's expert, whose command it corrects (None: the policy's action is the command).
-        hand = load_hand(self.env_options.hand)
-        self.expert = make_expert(cfg.get("expert", "paper"), n_act, hand) if cfg.get("residual") else None
+        self.expert = (make_expert(cfg.get("expert", "paper"), n_act, load_hand(self.env_options.hand))
+                       if cfg.get("residual") else None)  # fmt: skip
 
     @property
     def residual(self) -> bool:
