@@ -117,6 +117,14 @@ def test_loso_on_a_lab_directory_reports_per_subject_and_resumes(lab, tmp_path, 
     assert "took the oracle tables of subject(s) 01, 02 from" in printed and "reused 2 finished trial(s)" in printed
     for subject in ("01", "02"):
         assert (again / "oracle" / f"{subject}.csv").read_text() == (out / "oracle" / f"{subject}.csv").read_text()
+    # A study rebuilt from its small files (scripts/sync_loso_docs.sh keeps no policies) is finished as it was.
+    report = (out / "loso.json").read_text()
+    for trial in (out / "trials").iterdir():
+        for kept in trial.iterdir():
+            if kept.name not in ("config.json", "metrics.csv", "held_out.csv"):
+                shutil.rmtree(kept) if kept.is_dir() else kept.unlink()
+    assert main(argv) == 0
+    assert not list(out.rglob("policy.pt")) and (out / "loso.json").read_text() == report
 
 
 def test_oracle_tables_are_taken_only_from_a_study_of_the_same_world(lab, tmp_path):
