@@ -26,6 +26,11 @@ from prosthetic_grasp.expert import scripted_policy
 GOLDEN = Path(__file__).parent / "data" / "golden"
 UPDATE = os.environ.get("PG_UPDATE_GOLDEN") == "1"
 RELATIVE_TOLERANCE = 1e-4  # floating point of another CPU's vector units; a behaviour change moves far more
+LOSS_TOLERANCE = 5e-2
+"""The epoch's mean losses (loss_v, loss_q, loss_pi), relative: torch's matrix kernels round differently from one CPU
+to another, and hundreds of gradient steps carry it on (an AMD EPYC against the golden files, made on another
+machine: 1.3e-2 at most, every count, return and success the same). The outcomes pin the behaviour; the losses
+catch a change in what is learned, which moves them by far more."""
 SHORT_RUN = dict(frames=600, learning_starts=100, epoch_frames=100, test_every_epochs=2, test_episodes=2,
                  checkpoint_every_epochs=6, buffer_size=5000, hidden=32, batch_size=32, seed=3)  # fmt: skip
 
@@ -41,8 +46,9 @@ def _check(name: str, rows: list[dict[str, str]]) -> None:
         assert got.keys() == want.keys(), f"{name} row {i}: columns {sorted(got)} against {sorted(want)}"
         for key, value in want.items():
             a, b = got[key], value
+            tolerance = LOSS_TOLERANCE if key.startswith("loss_") else RELATIVE_TOLERANCE
             try:
-                same = math.isclose(float(a), float(b), rel_tol=RELATIVE_TOLERANCE, abs_tol=1e-6)
+                same = math.isclose(float(a), float(b), rel_tol=tolerance, abs_tol=1e-6)
             except ValueError:
                 same = a == b
             assert same, f"{name} row {i}, {key}: {a} against golden {b}"
