@@ -32,9 +32,9 @@ def tracking(carry: str, episodes: int) -> tuple[np.ndarray, np.ndarray, float]:
     distances, angles, steps, spent = [], [], 0, 0.0
     for seed in range(episodes):
         env.reset(seed=seed)
-        env.data.qpos[env._obj_qadr : env._obj_qadr + 3] = (2.0, 2.0, env._rest_height)  # out of the way
+        env.data.qpos[env.scene.obj_qadr : env.scene.obj_qadr + 3] = (2.0, 2.0, env._rest_height)  # out of the way
         mujoco.mj_forward(env.model, env.data)
-        d, root, wrist = env.data, env._hand_body, env._mocap_id
+        d, root, wrist = env.data, env.scene.hand_body, env.scene.mocap_id
         for _ in range(env.episode_steps):
             start = time.perf_counter()
             *_, terminated, truncated, _ = env.step(np.array([-1.0]))
@@ -52,10 +52,10 @@ def table_push(carry: str) -> float:
     env = ProstheticGraspEnv(carry=carry)
     env.reset(seed=0)
     d = env.data
-    start = d.mocap_pos[env._mocap_id].copy()
+    start = d.mocap_pos[env.scene.mocap_id].copy()
     path = np.repeat(start[None], 151, axis=0)
     path[:, 2] = np.linspace(start[2], -0.05, 151)
-    env.transport = PathTransport(path, np.tile(d.mocap_quat[env._mocap_id], (151, 1)))
+    env.transport = PathTransport(path, np.tile(d.mocap_quat[env.scene.mocap_id], (151, 1)))
     peak = 0.0
     for _ in range(200):
         env.step(np.array([-1.0]))

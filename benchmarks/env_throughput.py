@@ -80,12 +80,12 @@ def main() -> None:
     best_env, best_raw = np.inf, np.inf
     for _ in range(args.repeats):
         spent_env, steps, log = record_and_time_env(env, args.episodes, seed=0)
-        spent_raw = time_raw(env.model, log, env._n_substeps)
+        spent_raw = time_raw(env.model, log, env.scene.n_substeps)
         best_env, best_raw = min(best_env, spent_env), min(best_raw, spent_raw)
     env_sps, raw_sps = steps / best_env, steps / best_raw
     print(f"machine: {describe_machine()}")
     print(f"command: python benchmarks/env_throughput.py --episodes {args.episodes} --obs-set {args.obs_set}")
-    print(f"control steps per repeat: {steps} ({args.episodes} expert episodes, {env._n_substeps} substeps each)")
+    print(f"control steps per repeat: {steps} ({args.episodes} expert episodes, {env.scene.n_substeps} substeps each)")
     print(f"raw mujoco.mj_step:  {raw_sps:8.0f} steps/s")
     print(f"ProstheticGraspEnv:  {env_sps:8.0f} steps/s")
     print(f"ratio env/raw: {env_sps / raw_sps:.3f} (target >= 0.9)")

@@ -47,7 +47,7 @@ def measure(hand: str, expert: str, episodes: int) -> dict:
         while not done:
             obs, _, terminated, truncated, info = env.step(policy(obs, info))
             step += 1
-            felt += env._touch.contact_forces(env.data)
+            felt += env.scene.touch.contact_forces(env.data)
             total += object_force(env)
             highest = max(highest, float(obs[-len(felt) :].max()))
             if touched is None and obs[-len(felt) :].any():

@@ -20,12 +20,13 @@ COMPLIANT = dict(transport="human", carry="compliant")
 def _tracking_errors(env: ProstheticGraspEnv, seed: int) -> tuple[list[float], list[float]]:
     """Palm-to-wrist distance (m) and angle (rad) at every step of an episode with nothing in the way."""
     env.reset(seed=seed)
-    env.data.qpos[env._obj_qadr : env._obj_qadr + 3] = (2.0, 2.0, env._rest_height)  # the object out of the way
+    obj = env.scene.obj_qadr
+    env.data.qpos[obj : obj + 3] = (2.0, 2.0, env._rest_height)  # the object out of the way
     mujoco.mj_forward(env.model, env.data)
     distances, angles = [], []
     for _ in range(env.episode_steps):
         *_, terminated, truncated, _ = env.step(np.array([-1.0]))
-        d, root, wrist = env.data, env._hand_body, env._mocap_id
+        d, root, wrist = env.data, env.scene.hand_body, env.scene.mocap_id
         distances.append(float(np.linalg.norm(d.xpos[root] - d.mocap_pos[wrist])))
         angles.append(2 * float(np.arccos(min(1.0, abs(float(d.xquat[root] @ d.mocap_quat[wrist]))))))
         if terminated or truncated:
@@ -54,17 +55,17 @@ def test_pushed_into_the_table_the_contact_force_stays_under_the_limit(limit):
     for carry, extra in (("compliant", {"carry_force_limit": limit}), ("rigid", {})):
         env = ProstheticGraspEnv(carry=carry, **extra)
         env.reset(seed=0)
-        start = env.data.mocap_pos[env._mocap_id].copy()
+        start = env.data.mocap_pos[env.scene.mocap_id].copy()
         path = np.repeat(start[None], 151, axis=0)
         path[:, 2] = np.linspace(start[2], -0.05, 151)
-        env.transport = PathTransport(path, np.tile(env.data.mocap_quat[env._mocap_id], (151, 1)))
+        env.transport = PathTransport(path, np.tile(env.data.mocap_quat[env.scene.mocap_id], (151, 1)))
         pushes = []
         for _ in range(200):
             env.step(np.array([-1.0]))
             pushes.append(env.table_force())
         forces[carry] = pushes
         if carry == "compliant":
-            assert env.data.xpos[env._hand_body][2] > 0.04  # resting on the table, not through it
+            assert env.data.xpos[env.scene.hand_body][2] > 0.04  # resting on the table, not through it
     assert max(forces["compliant"]) <= limit * 1.02
     assert forces["compliant"][-1] > 0.8 * limit  # it does push: the limit, not the spring, bounds it
     assert min(forces["rigid"][-20:]) > 10 * limit

@@ -1,9 +1,11 @@
 """ProstheticGrasp-v0: API, spaces, determinism, reward, termination, rendering, pickling, bad input."""
 
 import copy
+import gzip
 import pickle
 import re
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import mujoco
@@ -13,7 +15,7 @@ from conftest import rollout
 
 import prosthetic_grasp  # noqa: F401  (registers the environment)
 from prosthetic_grasp.env import scene_constants as sc
-from prosthetic_grasp.env.grasp_env import DATA_VIEWS, ProstheticGraspEnv
+from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.env.hands import load_hand
 from prosthetic_grasp.env.observations import OBS_SETS, obs_set_size
 from prosthetic_grasp.expert import ScriptedExpert
@@ -71,7 +73,7 @@ def test_docstring_numbers_are_pinned():
 def test_episode_lasts_251_steps_and_obs_elements_are_what_they_say(env):
     obs, info = env.reset(seed=3)
     # position: 11 joint angles, hand pose, object pose; r_rel = object - palm centre.
-    np.testing.assert_allclose(obs[11:14], env.data.site_xpos[env._palm_site], atol=1e-9)
+    np.testing.assert_allclose(obs[11:14], env.data.site_xpos[env.scene.palm_site], atol=1e-9)
     np.testing.assert_allclose(obs[18:21], [0, 0, sc.OBJECT_REST_HEIGHT], atol=1e-6)
     np.testing.assert_allclose(obs[48:51], obs[18:21] - obs[11:14], atol=1e-9)
     assert obs[51] == pytest.approx(np.linalg.norm(obs[48:51]))
@@ -286,19 +288,53 @@ def test_a_pickle_from_before_the_camera_families_continues():
     np.testing.assert_array_equal(old.step(action)[0], env.step(action)[0])
 
 
+PICKLES_0_4 = Path(__file__).parent / "data" / "env_pickles_0.4.pkl.gz"
+"""Environments pickled by 0.4 (commit 901d2c1, before the scene and the sensing had modules of their own) during an
+episode (reset seed 5) of the paper's world, 60 expert steps in, and of the prosthesis world, 90 steps in, with the
+40 and 60 observations the same environment went on to give (the prosthesis hand touches the object from step 102):
+{"paper" | "prosthesis": {"state", "obs", "info", "next_observations", "world"}}."""
+
+
+def _continued(env, world: dict, obs, info, steps: int) -> np.ndarray:
+    expert = ScriptedExpert.preset("reach") if world else ScriptedExpert()
+    observations = []
+    for _ in range(steps):
+        obs, _, _, _, info = env.step(expert(obs, info))
+        observations.append(np.asarray(obs))
+    return np.array(observations)
+
+
+@pytest.mark.parametrize("name", ["paper", "prosthesis"])
+def test_a_pickle_of_0_4_continues_exactly(name):
+    """The prosthesis world's touch sensors keep their drawn parts (0.4 itself lost them on unpickling)."""
+    saved = pickle.loads(gzip.decompress(PICKLES_0_4.read_bytes()))[name]
+    env = ProstheticGraspEnv.__new__(ProstheticGraspEnv)
+    env.__setstate__(pickle.loads(saved["state"]))
+    expected = saved["next_observations"]
+    np.testing.assert_array_equal(_continued(env, saved["world"], saved["obs"], saved["info"], len(expected)),
+                                  expected)  # fmt: skip
+    again = pickle.loads(pickle.dumps(env))  # and it pickles in this version's layout
+    assert "scene" in again.__getstate__() and again.reset(seed=3)[0].shape == env.reset(seed=3)[0].shape
+
+
 def test_a_pickle_of_0_3_holding_its_model_and_data_continues_and_resets():
     """0.3 pickled the whole environment, model and data included, without what hands and the appearance
-    families added (checked against a real 0.3 pickle: these eight attributes are all it lacks)."""
-    env = ProstheticGraspEnv()
-    obs, info = env.reset(seed=5)
-    state = {k: v for k, v in env.__dict__.items() if k not in ("_renderer", *DATA_VIEWS)}
-    state = pickle.loads(pickle.dumps(state))  # a copy: nothing shared with env
+    families added (checked against a real 0.3 pickle: these eight attributes are all it lacks): here the 0.4
+    pickle above, with the model and data it describes in place of MuJoCo's state."""
+    from prosthetic_grasp.env.scene import PHYSICS_STATE, build_scene_model
+
+    saved = pickle.loads(gzip.decompress(PICKLES_0_4.read_bytes()))["paper"]
+    state = pickle.loads(saved["state"])
+    state["model"] = model = build_scene_model(state["options"], load_hand("ours"), mug=False)
+    state["data"] = data = mujoco.MjData(model)
+    mujoco.mj_setState(model, data, state.pop("_physics"), PHYSICS_STATE)
+    mujoco.mj_forward(model, data)
     for name in ("_appearance", "_appearance_changed", "_couplings", "_held", "_materials", "_palm_camera_id",
                  "_sizes", "hand"):  # fmt: skip
         del state[name]
     old = ProstheticGraspEnv.__new__(ProstheticGraspEnv)
     old.__setstate__(state)
-    expert = ScriptedExpert()
-    np.testing.assert_array_equal(old.step(expert(obs, info))[0], env.step(expert(obs, info))[0])
-    (a, _), (b, _) = old.reset(seed=9), env.reset(seed=9)
+    expected = saved["next_observations"]
+    np.testing.assert_array_equal(_continued(old, {}, saved["obs"], saved["info"], len(expected)), expected)
+    (a, _), (b, _) = old.reset(seed=9), ProstheticGraspEnv().reset(seed=9)
     np.testing.assert_array_equal(a, b)

@@ -138,7 +138,7 @@ def test_alignment_puts_the_palm_on_its_grasp_point_at_reached():
         reached_step = round(transport.reached_time / sc.CONTROL_TIMESTEP)
         for _ in range(reached_step):
             env.step(np.array([-1.0]))  # fingers open: contact cannot push the hand
-        palm = env.data.site_xpos[env._palm_site]
+        palm = env.data.site_xpos[env.scene.palm_site]
         assert np.linalg.norm(palm - transport.grasp_point) < 0.01, env.current_reach.name
     env.close()
 

@@ -36,15 +36,16 @@ def test_each_reset_draws_an_item_that_rests_on_the_table_as_catalogued():
         item = CATALOGUE[info["world"]["object"]]
         seen.add(item.name)
         turns.add(round(info["world"]["object_turn"], 3))
-        assert env.model.body_mass[env._object_body] == pytest.approx(item.mass)
-        assert env._handle_geom >= 0 and bool(env.model.geom_contype[env._handle_geom]) == (item.shape == "mug")
+        assert env.model.body_mass[env.scene.object_body] == pytest.approx(item.mass)
+        handle = env.scene.handle_geom
+        assert handle >= 0 and bool(env.model.geom_contype[handle]) == (item.shape == "mug")
         if not item.turns:  # round about the vertical: resting unturned, as the paper's cylinder
-            assert np.array_equal(env.data.qpos[env._obj_qadr + 3 : env._obj_qadr + 7], [1.0, 0.0, 0.0, 0.0])
+            assert np.array_equal(env.data.qpos[env.scene.obj_qadr + 3 : env.scene.obj_qadr + 7], [1.0, 0.0, 0.0, 0.0])
         if seed < 12:  # it lies still where it was put: 0.3 s with the hand still far away
-            start = env.data.qpos[env._obj_qadr : env._obj_qadr + 3].copy()
+            start = env.data.qpos[env.scene.obj_qadr : env.scene.obj_qadr + 3].copy()
             for _ in range(15):
                 env.step(np.array([-1.0]))
-            assert np.linalg.norm(env.data.qpos[env._obj_qadr : env._obj_qadr + 3] - start) < 0.002, item.name
+            assert np.linalg.norm(env.data.qpos[env.scene.obj_qadr : env.scene.obj_qadr + 3] - start) < 0.002, item.name
     assert len(seen) >= 12 and len(turns) > 10  # many items, boxes and mugs at many yaws
     again = ProstheticGraspEnv(objects="ycb")
     assert again.reset(seed=7)[1]["world"] == env.reset(seed=7)[1]["world"]  # the draw follows the seed
@@ -80,7 +81,7 @@ def test_the_paper_world_has_no_catalogue_and_no_handle():
     names = [env.model.geom(i).name for i in range(env.model.ngeom)]
     assert env._catalogue == () and "object_handle" not in names
     _, info = env.reset(seed=0)
-    assert "object" not in info["world"] and env.model.geom_priority[env._object_geom] == 0
+    assert "object" not in info["world"] and env.model.geom_priority[env.scene.object_geom] == 0
 
 
 def test_a_randomized_friction_now_governs_the_objects_contacts():
@@ -90,7 +91,7 @@ def test_a_randomized_friction_now_governs_the_objects_contacts():
     env.reset(seed=0)
     mujoco.mj_forward(env.model, env.data)
     d = env.data
-    frictions = [d.contact[i].friction[0] for i in range(d.ncon) if env._object_geom in (d.contact[i].geom1,
+    frictions = [d.contact[i].friction[0] for i in range(d.ncon) if env.scene.object_geom in (d.contact[i].geom1,
                                                                                          d.contact[i].geom2)]
     assert frictions and all(f == pytest.approx(0.2) for f in frictions)
 

@@ -26,14 +26,14 @@ OPTIONS = {
 def fingerprint(env: ProstheticGraspEnv, seed: int) -> dict:
     """What a reset sampled: the object, the actuators, the hand path and the sensing."""
     obs, info = env.reset(seed=seed)
-    m, g, b = env.model, env._object_geom, env._object_body
+    m, g, b = env.model, env.scene.object_geom, env.scene.object_body
     transport = env.transport
     path = rollout_positions(transport) if isinstance(transport, MinimumJerkTransport) else transport.positions
     return {
         "object": np.concatenate([[m.geom_type[g]], m.geom_size[g], [m.body_mass[b]], m.body_inertia[b],
-                                  m.geom_friction[g], env.data.qpos[env._obj_qadr: env._obj_qadr + 7]]),
-        "actuators": np.concatenate([m.actuator_gainprm[env._act_slice, 0],
-                                     m.actuator_forcerange[env._act_slice].ravel()]),
+                                  m.geom_friction[g], env.data.qpos[env.scene.obj_qadr: env.scene.obj_qadr + 7]]),
+        "actuators": np.concatenate([m.actuator_gainprm[env.scene.act_slice, 0],
+                                     m.actuator_forcerange[env.scene.act_slice].ravel()]),
         "path": path.copy(),
         "sensing": np.array([env.world["obs_noise"] or 0.0, env.world["obs_delay"] or 0]),
     }  # fmt: skip

@@ -36,12 +36,12 @@ def _grasp(hand: str, expert: str, seed: int = 0) -> tuple[ProstheticGraspEnv, l
     env = ProstheticGraspEnv(hand=hand, obs_extra="touch")
     policy = make_expert(expert)
     obs, info = env.reset(seed=seed)
-    observations, forces = [obs], [env._touch.contact_forces(env.data)]
+    observations, forces = [obs], [env.scene.touch.contact_forces(env.data)]
     done = False
     while not done:
         obs, _, terminated, truncated, info = env.step(policy(obs, info))
         observations.append(obs)
-        forces.append(env._touch.contact_forces(env.data))
+        forces.append(env.scene.touch.contact_forces(env.data))
         done = terminated or truncated
     assert info["is_success"]
     return env, observations, forces
@@ -64,7 +64,7 @@ def test_touch_readings_follow_the_contact_forces_of_a_grasp(hand, expert):
 
 def test_the_sensors_change_no_physics_and_the_default_world_has_none():
     plain = ProstheticGraspEnv()
-    assert plain.model.nsensor == 0 and plain._touch is None
+    assert plain.model.nsensor == 0 and plain.scene.touch is None
     _, with_touch, _ = _grasp("ours", "paper", seed=3)
     policy = make_expert("paper")
     obs, info = plain.reset(seed=3)

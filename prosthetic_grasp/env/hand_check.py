@@ -21,7 +21,7 @@ def hand_report(hand: str, resets: int = RESETS) -> dict[str, Any]:
     m, d = env.model, env.data
     root = m.body(spec.root_body).id
     env.reset(seed=0)
-    palm = d.site_xpos[env._palm_site] - d.xpos[root]
+    palm = d.site_xpos[env.scene.palm_site] - d.xpos[root]
     closure_at_reset = env.closure()
     in_hand = [g for g in range(m.ngeom) if int(m.body_rootid[m.geom_bodyid[g]]) == root]
     worst: dict[str, float] = {"table": np.inf, "object": np.inf}
@@ -34,7 +34,7 @@ def hand_report(hand: str, resets: int = RESETS) -> dict[str, Any]:
                 self_contacts += 1
             elif any(ours):
                 other = c.geom2 if ours[0] else c.geom1
-                name = "object" if other == env._object_geom else "table"
+                name = "object" if other == env.scene.object_geom else "table"
                 worst[name] = min(worst[name], float(c.dist))
     for name, dist in worst.items():
         if dist < 0:
@@ -54,7 +54,7 @@ def hand_report(hand: str, resets: int = RESETS) -> dict[str, Any]:
                 spec.fingers, spec.proximal_joints, spec.actuators, spec.open, spec.closed, ctrl, strict=True
             )
         ],  # fmt: skip
-        "couplings": len(env._couplings),
+        "couplings": len(env.scene.couplings),
         "held": [{"joint": h.joint, "actuator": h.actuator, "value_rad": h.value} for h in spec.held],
         "palm_site": spec.palm_site,
         "palm_site_offset_m": [round(float(v), 4) for v in palm],

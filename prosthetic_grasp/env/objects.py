@@ -27,7 +27,8 @@ import mujoco
 import numpy as np
 
 from prosthetic_grasp.env import scene_constants as sc
-from prosthetic_grasp.env.randomization import ObjectDefaults, PlacedObject, solid_volume_and_inertia
+from prosthetic_grasp.env.model_draws import PlacedObject, solid_volume_and_inertia
+from prosthetic_grasp.env.randomization import ObjectDefaults
 
 HANDLE_GEOM: str = "object_handle"  # the mug's handle: a second geom of the object body, added when a mug can be drawn
 

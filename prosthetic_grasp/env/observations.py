@@ -8,6 +8,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from gymnasium import spaces
 
 PAPER_HAND_JOINTS: int = 11
 """The paper's hands (ours and the authors') have 11 hinges; another hand's sets grow or shrink with its joints."""
@@ -146,3 +147,18 @@ DEPTH_RANGE: float = 0.5  # (m) depth maps [0, 0.5] m to [0, 255]; farther reads
 
 OBS_SET_NAMES: tuple[str, ...] = (*OBS_SETS, *PIXEL_OBS_SETS)
 """Every observation set an environment accepts."""
+
+
+def state_space(elements: tuple[str, ...], sizes: dict[str, int], frames: int = 1) -> spaces.Box:
+    """The Box of a state observation: `elements` of `sizes` within ELEMENT_BOUNDS, `frames` times over."""
+    low = np.concatenate([np.full(sizes[e], ELEMENT_BOUNDS[e][0]) for e in elements])
+    high = np.concatenate([np.full(sizes[e], ELEMENT_BOUNDS[e][1]) for e in elements])
+    return spaces.Box(np.tile(low, frames), np.tile(high, frames), dtype=np.float64)
+
+
+def pixel_space(image_shape: tuple[int, ...], n_sensed: int) -> spaces.Dict:
+    """O6's Dict: the palm camera's uint8 "image" of `image_shape` and the hand's own "sensed" readings."""
+    return spaces.Dict({
+        "image": spaces.Box(0, 255, image_shape, dtype=np.uint8),
+        "sensed": spaces.Box(-SENSED_BOUND, SENSED_BOUND, (n_sensed,), dtype=np.float64),
+    })  # fmt: skip

@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 
 from prosthetic_grasp.env.observations import DEPTH_RANGE, IMAGE_CHANNELS
-from prosthetic_grasp.env.rendering import make_renderer
+from prosthetic_grasp.env.rendering import make_renderer, missing_backend
 
 
 class PalmCamera:
@@ -66,3 +66,15 @@ class PalmCamera:
         state["_renderer"] = None  # an OpenGL context cannot be pickled
         state["model"] = None  # the environment gives its own after unpickling
         return state
+
+
+def palm_camera_for(model: mujoco.MjModel, hand_name: str, camera: str, obs_set: str, size: int,
+                    channels: str) -> PalmCamera:  # fmt: skip
+    """The palm camera an image observation set (`obs_set`) renders: ValueError naming what is missing where the
+    machine has no rendering backend or the hand (`hand_name`) no camera (`camera`: its name, empty for none)."""
+    problem = missing_backend()
+    if problem:
+        raise ValueError(f"obs_set={obs_set} renders the palm camera: {problem}")
+    if not camera:
+        raise ValueError(f"obs_set={obs_set} needs a palm camera; hand {hand_name!r} has none")
+    return PalmCamera(model, camera, size, channels)

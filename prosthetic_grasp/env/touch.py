@@ -31,7 +31,7 @@ class TouchSensors:
         self._by_body: dict[int, list[int]] = {}
         for k, site in enumerate(self._ids):
             self._by_body.setdefault(int(model.site_bodyid[site]), []).append(k)
-        self._gain = np.ones(len(self.sites))
+        self.gain = np.ones(len(self.sites))  # each sensor's part-to-part gain this episode (new_parts)
         self._wrench = np.zeros(6)
 
     def __len__(self) -> int:
@@ -40,7 +40,7 @@ class TouchSensors:
     def new_parts(self, rng: np.random.Generator) -> None:
         """Draw each sensor's gain (part-to-part spread, within 3 standard deviations) for the next episode."""
         spread = rng.normal(0.0, FSR_PART_TO_PART, len(self.sites))
-        self._gain = 1.0 + np.clip(spread, -3 * FSR_PART_TO_PART, 3 * FSR_PART_TO_PART)
+        self.gain = 1.0 + np.clip(spread, -3 * FSR_PART_TO_PART, 3 * FSR_PART_TO_PART)
 
     def contact_forces(self, data: mujoco.MjData) -> np.ndarray:
         """The true normal force on each site now (N), before the sensor's response."""
@@ -75,7 +75,7 @@ class TouchSensors:
 
     def read(self, data: mujoco.MjData, rng: np.random.Generator) -> np.ndarray:
         """What the sensors report now (N): fsr_response of the contact forces with this episode's gains."""
-        return fsr_response(self.contact_forces(data), self._gain, rng)
+        return fsr_response(self.contact_forces(data), self.gain, rng)
 
 
 def fsr_response(force: np.ndarray, gain: np.ndarray, rng: np.random.Generator) -> np.ndarray:

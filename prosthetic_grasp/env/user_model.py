@@ -15,6 +15,7 @@ jumps where a hold begins or ends. Needs no MuJoCo.
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 
@@ -144,3 +145,14 @@ class UserReplay:
                 self._phase = "done"
             return rate
         return 1.0
+
+
+def sees_grip(bodies: list[int], finger_of_body: dict[int, int], recent_closures: deque, closing: bool) -> bool:
+    """What a watching user takes for a grip: at least two digits on the object (`bodies`: the hand's bodies that
+    touch it; `finger_of_body` names their digits), or the hand on it, told to close (`closing`), with its closure
+    settled (changed less than SETTLE_CLOSURE over the last SETTLE_TIME: `recent_closures`, full): the object stops
+    the fingers."""
+    digits = {finger_of_body[body] for body in bodies if body in finger_of_body}
+    closures = recent_closures
+    settled = len(closures) == closures.maxlen and max(closures) - min(closures) < SETTLE_CLOSURE
+    return len(digits) >= 2 or (bool(bodies) and closing and settled)
