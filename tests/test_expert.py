@@ -84,4 +84,4 @@ def test_expert_presets_and_the_reach_expert_on_both_transports(capsys):
     assert main(["rollout", "--policy", "reach-expert", "--episodes", "3", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["success_rate"] == 1.0  # the paper's world still grasped
     assert main(["train", "--expert", "best", "--frames", "100"]) == 2
-    assert "expert='best' is not allowed: choose one of paper, reach" in capsys.readouterr().err
+    assert "unknown expert 'best'; choose one of paper, reach" in capsys.readouterr().err

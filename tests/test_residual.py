@@ -87,7 +87,7 @@ def test_a_demonstrator_fills_d_prime_with_the_corrections_that_make_the_expert_
 def test_a_demonstrator_needs_residual_and_a_known_expert():
     with pytest.raises(ConfigError, match="set residual=true"):
         make_config(expert="reach", demonstrator="object")
-    with pytest.raises(ConfigError, match="demonstrator='teacher' is not allowed"):
+    with pytest.raises(ConfigError, match="unknown demonstrator 'teacher'; choose one of .*, or leave it empty"):
         make_config(residual=True, demonstrator="teacher")
     old = make_config(residual=True, expert="reach").as_dict()
     del old["demonstrator"]

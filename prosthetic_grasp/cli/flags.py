@@ -14,6 +14,8 @@ import typing
 from collections.abc import Callable, Iterable
 from typing import Any
 
+from prosthetic_grasp.env.settings import help_text
+
 
 def parse_bool(text: str) -> bool:
     """true/false, yes/no, on/off or 1/0."""
@@ -59,12 +61,6 @@ def flag_name(field: str) -> str:
     return "--" + field.replace("_", "-")
 
 
-def _shown(value: Any) -> str:
-    if isinstance(value, tuple):
-        return ",".join(f"{v:g}" for v in value)
-    return repr(value) if isinstance(value, str) else str(value)
-
-
 def add_flags(parser: argparse.ArgumentParser, cls: type, title: str, skip: Iterable[str] = ()) -> None:
     """One flag per field of `cls` in a group called `title`; a flag left out parses as None.
 
@@ -77,8 +73,7 @@ def add_flags(parser: argparse.ArgumentParser, cls: type, title: str, skip: Iter
             continue
         f = defaults[name]
         default = f.default_factory() if callable(f.default_factory) else f.default
-        unit = f", {f.metadata['unit']}" if f.metadata.get("unit") else ""
-        text = f"{f.metadata['help']}{unit} [default: {_shown(default)}]"
+        text = help_text(f, default)
         metavar = "LOW,HIGH" if reader is parse_range else name.upper()
         if reader is parse_bool:
             group.add_argument(flag_name(name), type=reader, nargs="?", const=True, default=None, help=text)

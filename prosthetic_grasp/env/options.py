@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from functools import cache
 from typing import Any
 
@@ -22,6 +22,7 @@ from prosthetic_grasp.env.objects import CATALOGUE, CatalogueItem, object_draw, 
 from prosthetic_grasp.env.observations import EXTRA_ELEMENTS, IMAGE_CHANNELS, OBS_SET_NAMES, PIXEL_OBS_SETS
 from prosthetic_grasp.env.randomization import DomainRandomization
 from prosthetic_grasp.env.reach_replay import DEFAULT_TIME_STRETCH
+from prosthetic_grasp.env.settings import SettingError, check_settings, checked_value, declared_kinds, option
 from prosthetic_grasp.env.user_model import HURRY, MAX_WAIT, REACTION_TIME, USERS
 
 ACTION_MODES: tuple[str, ...] = ("synergy", "fingers")
@@ -57,34 +58,15 @@ WORLDS: dict[str, dict[str, Any]] = {
 """Named worlds (`--world NAME`): environment options set together; flags given beside one go on top."""
 
 
-class EnvOptionError(ValueError):
+class EnvOptionError(SettingError):
     """An environment option that cannot work, in one line naming the option, the value and what is allowed.
 
     `option` is the name of the option at fault, when there is one (the command line names its flag).
     """
 
     def __init__(self, message: str, option: str | None = None) -> None:
-        super().__init__(message)
+        super().__init__(message, option)
         self.option = option
-
-
-def option(
-    default: Any,
-    help: str,
-    *,
-    unit: str = "",
-    choices: tuple[str, ...] = (),
-    bounds: tuple[float, float] | None = None,
-    positive: bool = False,
-) -> Any:
-    """A dataclass field with its help text, unit and allowed values in the metadata.
-
-    Args:
-        bounds: allowed [low, high] of a number, or of both ends of a (low, high) range.
-        positive: a finite number > 0 (with `bounds`, also within them).
-    """
-    meta = {"help": help, "unit": unit, "choices": choices, "bounds": bounds, "positive": positive}
-    return field(default=default, metadata=meta)
 
 
 @dataclass(frozen=True)
@@ -92,7 +74,7 @@ class EnvOptions:
     """Every setting of the grasping world (the defaults are the paper's)."""
 
     obs_set: str = option(
-        "O0", "observation set O0..O5 (paper Table III), or O6 (palm camera and the hand's own sensing)",
+        "O0", "observation set (paper Table III; O6: the palm camera and the hand's own sensing)",
         choices=OBS_SET_NAMES,
     )  # fmt: skip
     obs_extra: str = option(
@@ -211,12 +193,15 @@ class EnvOptions:
     )
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            try:
-                object.__setattr__(self, f.name, _checked(f, getattr(self, f.name)))
-            except EnvOptionError as exc:
-                exc.option = f.name
-                raise
+        given: Any = self.randomization  # a DomainRandomization or a dict is kept as its JSON text
+        if isinstance(given, DomainRandomization):
+            given = {k: getattr(given, k) for k in given.enabled}
+        if isinstance(given, dict):
+            object.__setattr__(self, "randomization", json.dumps(given) if given else "")
+        try:
+            check_settings(self)
+        except SettingError as exc:
+            raise EnvOptionError(str(exc), option=exc.name) from None
         if self.transport != "human":
             given = [name for name in REACH_SELECTION if getattr(self, name)]
             if given:
@@ -300,7 +285,7 @@ class EnvOptions:
             raise EnvOptionError(f"this policy was trained on hand {self.hand!r} and cannot drive hand {hand!r}; "
                                  f"leave out hand or train one on {hand!r}", option="hand")  # fmt: skip
         for name in POLICY_INPUT:
-            if name in given and _checked(FIELDS[name], given[name]) != getattr(self, name):
+            if name in given and _canonical(name, given[name]) != getattr(self, name):
                 raise EnvOptionError(f"{name}={given[name]!r}: this policy observes {name}={getattr(self, name)!r} "
                                      f"and takes nothing else; leave it out or train one with it", option=name)
         return self.override(**given)
@@ -374,50 +359,10 @@ def _parse_randomization(text: str) -> DomainRandomization:
         raise EnvOptionError(str(exc)) from None
 
 
-def _checked(f: dataclasses.Field, value: Any) -> Any:
-    """`value` of option `f` in its canonical form (lists joined, ranges as float tuples), or EnvOptionError."""
-    name, meta = f.name, f.metadata
-    default = f.default
-    if default is None:  # an optional number: None (unset) or a number as the bounds say
-        if value is None or value == "":
-            return None
-        default = 0.0
-    if isinstance(default, str):
-        if name == "randomization" and not isinstance(value, str):  # a DomainRandomization or a dict
-            if isinstance(value, DomainRandomization):
-                value = {k: getattr(value, k) for k in value.enabled}
-            value = json.dumps(value or {}) if value else ""
-        elif value is None:
-            value = ""
-        elif isinstance(value, list | tuple):
-            value = ",".join(str(v) for v in value)
-        if not isinstance(value, str):
-            raise EnvOptionError(f"{name}={value!r} must be text")
-        if meta["choices"] and value not in meta["choices"]:
-            raise EnvOptionError(f"unknown {name} {value!r}; choose one of {', '.join(meta['choices'])}")
-        return value
-    unit = f" {meta['unit']}" if meta["unit"] and meta["unit"] != "x" else ""
-    if isinstance(default, tuple):
-        try:
-            low, high = (float(v) for v in value)
-        except (TypeError, ValueError):
-            raise EnvOptionError(f"{name}={value!r} must be a (low, high) pair") from None
-        lo_limit, hi_limit = meta["bounds"]
-        if not (math.isfinite(low) and math.isfinite(high)) or low > high or low < lo_limit or high > hi_limit:
-            raise EnvOptionError(
-                f"{name}={value!r} must be a (low, high) pair with {lo_limit:g} <= low <= high <= {hi_limit:g}{unit}"
-            )
-        return (low, high)
+def _canonical(name: str, value: Any) -> Any:
+    """`value` of option `name` in its canonical form (settings.checked_value), or EnvOptionError."""
+    kind, optional = declared_kinds(EnvOptions)[name]
     try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise EnvOptionError(f"{name}={value!r} must be a number") from None
-    if isinstance(value, bool) or not math.isfinite(number):
-        raise EnvOptionError(f"{name}={value!r} must be a finite number")
-    if isinstance(default, int) and number != int(number):
-        raise EnvOptionError(f"{name}={value!r} must be a whole number{unit}")
-    if meta["positive"] and number <= 0:
-        raise EnvOptionError(f"{name}={value!r} must be a finite number > 0{unit}")
-    if meta["bounds"] and not meta["bounds"][0] <= number <= meta["bounds"][1]:
-        raise EnvOptionError(f"{name}={value!r} must be in [{meta['bounds'][0]:g}, {meta['bounds'][1]:g}]{unit}")
-    return int(number) if isinstance(default, int) else number
+        return checked_value(name, value, kind, optional, FIELDS[name].metadata)
+    except SettingError as exc:
+        raise EnvOptionError(str(exc), option=name) from None

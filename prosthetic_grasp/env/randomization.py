@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from prosthetic_grasp.env import scene_constants as sc
+from prosthetic_grasp.env.settings import check_settings, option
 
 SHAPES: tuple[str, ...] = ("cylinder", "box", "sphere", "capsule")
 """Objects a cylindrical (power) grasp can hold; all stand upright on the table."""
@@ -26,27 +27,8 @@ DEFAULT_OBJECT: dict[str, Any] = {
     "height": 2 * sc.OBJECT_HALF_HEIGHT,  # (m) full height (a sphere's is its diameter)
 }
 
-# Limits that keep the world physical and graspable by this hand (checked when options are made).
-LIMITS: dict[str, tuple[float, float]] = {
-    "object_radius": (0.01, 0.045),  # m
-    "object_height": (0.06, 0.40),  # m
-    "object_mass": (0.01, 3.0),  # kg
-    "object_friction": (0.05, 3.0),
-    "transport_duration": (3.0, 12.0),  # s
-    "speed_profile": (0.5, 2.0),  # exponent of the approach's time warp
-    "lateral_offset": (-0.15, 0.15),  # m
-    "tremor_amplitude": (0.0, 0.02),  # m
-    "obs_noise": (0.0, 1.0),  # std, in each element's units
-    "obs_delay": (0, 10),  # control steps
-    "actuator_strength": (0.1, 3.0),  # factor
-    "light_intensity": (0.2, 2.0),  # factor on the scene lights' diffuse colour
-    "object_color": (0.0, 1.0),  # each of red, green, blue
-    "table_color": (0.0, 1.0),  # factor on each channel of the table's checker texture
-    "image_noise": (0.0, 0.2),  # std, as a fraction of the pixel range
-    "camera_shift": (0.0, 0.01),  # m
-    "camera_tilt": (0.0, 0.2),  # rad
-    "table_pattern": (1.0, 32.0),  # repeats of the checker texture across the table
-}
+Range = tuple[float, float] | None
+"""A family's (low, high), or None: off."""
 
 TREMOR_FREQUENCY: tuple[float, float] = (8.0, 12.0)  # (Hz) physiological tremor band.
 SPHERE_RADIUS: float = 0.04  # (m) a sphere's radius unless object_radius is randomized (an orange).
@@ -91,74 +73,47 @@ APPEARANCE: tuple[str, ...] = ("light_intensity", "object_color", "table_color",
 
 @dataclass(frozen=True)
 class DomainRandomization:
-    """Ranges a reset draws from; every field None keeps the paper's world."""
+    """Ranges a reset draws from; every field None keeps the paper's world. Each family's unit and the range it must
+    lie within (keeping the world physical and graspable by this hand) are in its declaration."""
 
-    object_radius: tuple[float, float] | None = None
-    """object radius (m; a box's half width)"""
-    object_height: tuple[float, float] | None = None
-    """object height (m; ignored for spheres)"""
-    object_mass: tuple[float, float] | None = None
-    """object mass (kg; the scene's is about 0.49 kg)"""
-    object_friction: tuple[float, float] | None = None
-    """sliding friction coefficient of the object (the scene's is 1)"""
-    object_shapes: tuple[str, ...] | None = None
-    """shapes drawn uniformly: cylinder, box, sphere, capsule"""
-    transport_duration: tuple[float, float] | None = None
-    """the reach's total time T (s; the paper's is 6: approach T/2, lift T/3)"""
-    speed_profile: tuple[float, float] | None = None
-    """exponent k of the approach's time warp s -> s^k (1: the minimum-jerk bell; < 1 arrives early and
-    lingers, > 1 starts slowly and arrives fast)"""
-    lateral_offset: tuple[float, float] | None = None
-    """sideways shift of the start point (m), so the reach comes in at an angle to the palm normal"""
-    tremor_amplitude: tuple[float, float] | None = None
-    """amplitude of an 8-12 Hz tremor added to the hand path in a random direction (m)"""
-    obs_noise: tuple[float, float] | None = None
-    """standard deviation of Gaussian noise added to every observation element, in its own units"""
-    obs_delay: tuple[int, int] | None = None
-    """control steps by which observations arrive late (whole numbers)"""
-    actuator_strength: tuple[float, float] | None = None
-    """factor on the finger actuators' gain and torque limit"""
-    light_intensity: tuple[float, float] | None = None
-    """factor on the diffuse colour of the scene's lights"""
-    object_color: tuple[float, float] | None = None
-    """the object's red, green and blue, each drawn from this range"""
-    table_color: tuple[float, float] | None = None
-    """factor on each channel of the table's checker texture, drawn per channel"""
-    image_noise: tuple[float, float] | None = None
-    """standard deviation of Gaussian noise on every pixel of the camera image (fraction of full scale)"""
-    camera_shift: tuple[float, float] | None = None
-    """the palm camera mounted this far off its place, in a random direction (m)"""
-    camera_tilt: tuple[float, float] | None = None
-    """the palm camera turned this far about a random axis (rad)"""
-    table_pattern: tuple[float, float] | None = None
-    """repeats of the table's checker texture across the table (the scene's 8): the size of its squares"""
+    object_radius: Range = option(None, "object radius (a box's half width)", unit="m", bounds=(0.01, 0.045))
+    object_height: Range = option(None, "object height (ignored for spheres)", unit="m", bounds=(0.06, 0.40))
+    object_mass: Range = option(None, "object mass (the scene's is about 0.49 kg)", unit="kg", bounds=(0.01, 3.0))
+    object_friction: Range = option(None, "sliding friction coefficient of the object (the scene's is 1)",
+                                    bounds=(0.05, 3.0))  # fmt: skip
+    object_shapes: tuple[str, ...] | None = option(None, "shapes drawn uniformly", choices=SHAPES)
+    transport_duration: Range = option(None, "the reach's total time T (the paper's is 6: approach T/2, lift T/3)",
+                                       unit="s", bounds=(3.0, 12.0))  # fmt: skip
+    speed_profile: Range = option(None, "exponent k of the approach's time warp s -> s^k (1: the minimum-jerk bell; "
+                                  "< 1 arrives early and lingers, > 1 starts slowly and arrives fast)",
+                                  bounds=(0.5, 2.0))  # fmt: skip
+    lateral_offset: Range = option(None, "sideways shift of the start point, so the reach comes in at an angle to the "
+                                   "palm normal", unit="m", bounds=(-0.15, 0.15))  # fmt: skip
+    tremor_amplitude: Range = option(None, "amplitude of an 8-12 Hz tremor added to the hand path in a random "
+                                     "direction", unit="m", bounds=(0.0, 0.02))  # fmt: skip
+    obs_noise: Range = option(None, "standard deviation of Gaussian noise added to every observation element, in its "
+                              "own units", bounds=(0.0, 1.0))  # fmt: skip
+    obs_delay: tuple[int, int] | None = option(None, "control steps by which observations arrive late",
+                                               unit="control steps", bounds=(0, 10))  # fmt: skip
+    actuator_strength: Range = option(None, "factor on the finger actuators' gain and torque limit", unit="x",
+                                      bounds=(0.1, 3.0))  # fmt: skip
+    light_intensity: Range = option(None, "factor on the diffuse colour of the scene's lights", unit="x",
+                                    bounds=(0.2, 2.0))  # fmt: skip
+    object_color: Range = option(None, "the object's red, green and blue, each drawn from this range",
+                                 bounds=(0.0, 1.0))  # fmt: skip
+    table_color: Range = option(None, "factor on each channel of the table's checker texture, drawn per channel",
+                                unit="x", bounds=(0.0, 1.0))  # fmt: skip
+    image_noise: Range = option(None, "standard deviation of Gaussian noise on every pixel of the camera image "
+                                "(fraction of full scale)", bounds=(0.0, 0.2))  # fmt: skip
+    camera_shift: Range = option(None, "the palm camera mounted this far off its place, in a random direction",
+                                 unit="m", bounds=(0.0, 0.01))  # fmt: skip
+    camera_tilt: Range = option(None, "the palm camera turned this far about a random axis", unit="rad",
+                                bounds=(0.0, 0.2))  # fmt: skip
+    table_pattern: Range = option(None, "repeats of the table's checker texture across the table (the scene's 8): "
+                                  "the size of its squares", bounds=(1.0, 32.0))  # fmt: skip
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if value is None:
-                continue
-            if f.name == "object_shapes":
-                shapes = (value,) if isinstance(value, str) else tuple(value)
-                unknown = [s for s in shapes if s not in SHAPES]
-                if not shapes or unknown:
-                    raise ValueError(f"object_shapes={value!r}: choose from {', '.join(SHAPES)}")
-                object.__setattr__(self, f.name, shapes)
-                continue
-            try:
-                low, high = (float(v) for v in value)
-            except (TypeError, ValueError):
-                raise ValueError(f"{f.name}={value!r} must be a (low, high) pair") from None
-            lo_limit, hi_limit = LIMITS[f.name]
-            if not (math.isfinite(low) and math.isfinite(high)):
-                raise ValueError(f"{f.name}={value!r} must be finite")
-            if low > high:
-                raise ValueError(f"{f.name}: low {low:g} > high {high:g}; give the range as (low, high)")
-            if low < lo_limit or high > hi_limit:
-                raise ValueError(f"{f.name}=({low:g}, {high:g}) must lie within [{lo_limit:g}, {hi_limit:g}]")
-            if f.name == "obs_delay" and (low != int(low) or high != int(high)):
-                raise ValueError(f"obs_delay={value!r} must be whole numbers of control steps")
-            object.__setattr__(self, f.name, (low, high))
+        check_settings(self)  # (each range within LIMITS, the shapes among SHAPES: settings.SettingError, a ValueError)
 
     @property
     def enabled(self) -> tuple[str, ...]:
@@ -229,6 +184,12 @@ class DomainRandomization:
             else:
                 out[f.name] = float(rngs[f.name].uniform(*value))
         return out
+
+
+LIMITS: dict[str, tuple[float, float]] = {
+    f.name: f.metadata["bounds"] for f in fields(DomainRandomization) if f.metadata["bounds"]
+}
+"""Each family's allowed range (its declaration's bounds): what keeps the world physical and graspable by this hand."""
 
 
 def option_streams(seed: int | None) -> dict[str, np.random.Generator]:

@@ -101,9 +101,10 @@ IMPLEMENTATION_FIELDS = ("torch_threads",)
 
 def _learning_settings(config: dict[str, Any]) -> dict[str, Any]:
     """What a trial's config learns with: defaults filled in for fields older versions did not save."""
-    from prosthetic_grasp.experiments.training.config import TrainConfig
+    from prosthetic_grasp.experiments.training.config import TrainConfig, preset_name
 
     full = TrainConfig.from_dict(config).as_dict()
+    full["preset"] = preset_name(full["preset"])  # (a label: the fields say what it learns; older configs have none)
     return {k: v for k, v in full.items() if k not in IMPLEMENTATION_FIELDS}
 
 

@@ -7,7 +7,8 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from prosthetic_grasp.env.observations import PIXEL_OBS_SETS
-from prosthetic_grasp.env.options import OPTION_NAMES, EnvOptionError, EnvOptions, option
+from prosthetic_grasp.env.options import OPTION_NAMES, EnvOptionError, EnvOptions
+from prosthetic_grasp.env.settings import SettingError, check_settings, option
 from prosthetic_grasp.expert.scripted_expert import EXPERTS
 from prosthetic_grasp.system_info import bf16_supported, usable_cores
 
@@ -16,124 +17,8 @@ class ConfigError(ValueError):
     """A configuration mistake, reported in one line naming the field, the value and what is allowed."""
 
 
-@dataclass
-class TrainConfig:
-    """Everything a training run needs; saved as `config.json` in the run directory."""
-
-    preset: str = option(
-        "paper",
-        "named starting point: paper (Table II, the paper's algorithm), fast (beyond the paper), human "
-        "(recorded reaches of every shipped subject) or daily (every YCB item of --objects ycb)",
-    )
-    seed: int = option(0, "seed of networks, replay sampling and environments")
-    env: EnvOptions = field(default_factory=EnvOptions, metadata={"help": "the environment's options (env/options.py)"})
-    beta: float = option(0.3, "demo-use ratio: floor(beta M) of each minibatch comes from the expert buffer")
-    expert: str = option(
-        "paper",
-        "the scripted expert that fills D': paper (eq. 5 as published), reach (chosen on recorded reaches), open "
-        "(fully open while approaching), object (the member of the expert family best on each item of --objects) or "
-        "oracle (a member that grasped each shipped recording)",
-    )
-    expert_dataset: str = option(
-        "", "fill the expert buffer from this Minari dataset ('prosthetic-grasp demos') instead of live expert steps"
-    )
-    episodes: int | None = option(500, "budget in agent episodes (used unless frames is set)")
-    frames: int | None = option(None, "budget in agent frames (environment steps of the policy); overrides episodes")
-    lr: float = option(3e-4, "learning rate of V, Q and the policy (Adam)")
-    buffer_size: int = option(1_000_000, "capacity of each replay buffer, D and D'")
-    batch_size: int = option(128, "minibatch size M")
-    tau: float = option(0.01, "Polyak coefficient of the target value network")
-    gamma: float = option(0.99, "discount factor")
-    reward_scale: float = option(
-        5.0, "rewards are multiplied by this (the entropy temperature folded into the reward, alpha = 1/scale)"
-    )
-    normalize_obs: bool = option(
-        True, "normalize observations by running mean and std, clipped at 5 (the authors' implementation)"
-    )
-    twin_q: bool = option(False, "two Q networks with clipped double-Q (modern SAC; off in the paper)")
-    learn_alpha: bool = option(
-        False, "learn the entropy temperature towards target_entropy (modern SAC; off in the paper)"
-    )
-    target_entropy: float = option(-1.0, "target entropy per action dimension, when learn_alpha is on")
-    critic_layer_norm: bool = option(False, "LayerNorm in the hidden layers of V and Q (as in RLPD; off in the paper)")
-    bc_weight: float = option(
-        0.0, "behaviour cloning of the batch's expert samples where Q prefers the expert (Q-filter); 0 = off"
-    )
-    expert_starts: float = option(
-        0.0, "probability that the expert leads an agent episode's approach (into D') before the agent takes over"
-    )
-    residual: bool = option(
-        False, "the policy learns a correction added to the expert's command (residual learning on the scripted "
-        "expert, clipped to [-1, 1]); D' holds corrections of zero; a zero policy is the expert itself",
-    )
-    demonstrator: str = option(
-        "", "with residual: the scripted expert that acts in D' and leads expert-state starts, its steps stored as "
-        "the corrections that turn the expert's command into its own (e.g. object or oracle, which know the item "
-        "or the recording, for a policy that acts without knowing them); empty: the expert itself",
-    )
-    bf16: bool = option(False, "bfloat16 matrix products in the hidden layers (needs a CPU with AVX512-BF16 or AMX)")
-    hidden: int = option(256, "units per hidden layer")
-    layers: int = option(2, "hidden layers per network")
-    policy_steps: int = option(1, "environment steps with the policy into D per iteration")
-    expert_steps: int = option(1, "environment steps with the expert into D' per iteration")
-    gradient_steps: int = option(1, "gradient steps per iteration")
-    learning_starts: int = option(1000, "agent frames collected before the first gradient step")
-    epoch_frames: int = option(1000, "frames per epoch (paper: 1000)")
-    test_every_epochs: int = option(10, "test the policy every this many epochs (paper: 10)")
-    test_episodes: int = option(10, "episodes per test, with the policy's mean action (paper: 10)")
-    test_same_episodes: bool = option(
-        False, "every test runs the same episodes (the first test's), so the best checkpoint is chosen on one set; "
-        "off: fresh episodes at each test",
-    )
-    checkpoint_every_epochs: int = option(10, "write a checkpoint every this many epochs")
-    keep_checkpoints: int = option(3, "how many of the newest checkpoints to keep")
-    torch_threads: int = option(1, "PyTorch CPU threads (1 is fastest for these small networks on 2 cores)")
-    collector: str = option(
-        "inline",
-        "where experience is collected: inline (the paper's sequential loop) or process (a second process on a "
-        "second core, acting with the policy of one iteration's gradient steps before, while this one updates)",
-    )
-
-    def as_dict(self) -> dict[str, Any]:
-        """JSON-ready (config.json): the learning settings, and the environment's under "env"."""
-        out = {f.name: getattr(self, f.name) for f in fields(self)}
-        out["env"] = self.env.as_dict()
-        return out
-
-    @classmethod
-    def from_dict(cls, values: dict[str, Any]) -> TrainConfig:
-        """From a saved config.json, validated: fields added since it was written take the value they had then
-        (`ADDED_FIELDS`), other fields it lacks the preset's, retired ones are dropped."""
-        added = {k: v for k, v in ADDED_FIELDS.items() if k not in values}
-        return make_config(**added, **{k: v for k, v in values.items() if k not in RETIRED_FIELDS})
-
-
 COLLECTORS: tuple[str, ...] = ("inline", "process")
 """Where experience is collected: in the training loop itself, or in a second process (collection.py)."""
-
-RETIRED_FIELDS: tuple[str, ...] = ("fused_update",)
-"""Fields of older config.json files that no longer exist (0.3: the stacked update, now the one SAC)."""
-
-
-ADDED_FIELDS: dict[str, Any] = {"residual": False, "test_same_episodes": False, "demonstrator": ""}
-"""Fields added after configs were first saved, with the behaviour of the versions before them: a config.json
-without the field gets this value, not the preset's (a preset may have taken the field up since)."""
-
-LEARNING_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(TrainConfig) if f.name != "env")
-
-
-def env_of(config: dict[str, Any]) -> EnvOptions:
-    """The environment options of a saved config (config.json, or a policy file's config)."""
-    return EnvOptions.from_dict(split_settings(config)[1])
-
-
-def split_settings(values: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """(learning settings, environment options) of a flat mapping that may also hold a nested "env"."""
-    values = dict(values)
-    env = dict(values.pop("env", None) or {})
-    env.update({k: values.pop(k) for k in list(values) if k in OPTION_NAMES})
-    return values, env
-
 
 FAST: dict[str, Any] = dict(
     twin_q=True,
@@ -171,17 +56,167 @@ PRESETS: dict[str, dict[str, Any]] = {
 """Overrides of the TrainConfig defaults (and environment options) for each named preset."""
 
 
+PRESET_VERSIONS: dict[str, int] = {"paper": 1, "fast": 2, "daily": 2, "human": 2, "prosthesis": 1}
+"""Each preset's version, recorded in config.json as NAME@VERSION (a config.json with none was written before
+versions were recorded, 2026-12-23). A preset whose meaning changes gets the next: fast@2 has 2 x 128 units since
+2026-12-17 (fast@1: 2 x 256); daily@2 and human@2 learn a residual on the `reach` expert since 2026-12-18 (daily@1
+imitated the `object` expert, human@1 the `reach` expert, without a residual)."""
+
+
+def preset_name(preset: str) -> str:
+    """The preset a config's `preset` names, without its version ("fast@2" -> "fast")."""
+    return preset.partition("@")[0]
+
+
+@dataclass
+class TrainConfig:
+    """Everything a training run needs; saved as `config.json` in the run directory."""
+
+    preset: str = option(
+        "paper",
+        "named starting point: paper (Table II, the paper's algorithm), fast (beyond the paper), human "
+        "(recorded reaches of every shipped subject), daily (every YCB item of --objects ycb) or prosthesis (the "
+        "human preset's learner in the prosthesis world); config.json records its version, e.g. fast@2 "
+        "(PRESET_VERSIONS)",
+    )
+    seed: int = option(0, "seed of networks, replay sampling and environments", bounds=(0, math.inf))
+    env: EnvOptions = field(default_factory=EnvOptions, metadata={"help": "the environment's options (env/options.py)"})
+    beta: float = option(0.3, "demo-use ratio: floor(beta M) of each minibatch comes from the expert buffer",
+                         bounds=(0, 1))  # fmt: skip
+    expert: str = option(
+        "paper",
+        "the scripted expert that fills D': paper (eq. 5 as published), reach (chosen on recorded reaches), open "
+        "(fully open while approaching), object (the member of the expert family best on each item of --objects) or "
+        "oracle (a member that grasped each shipped recording)", choices=EXPERTS,
+    )
+    expert_dataset: str = option(
+        "", "fill the expert buffer from this Minari dataset ('prosthetic-grasp demos') instead of live expert steps"
+    )
+    episodes: int | None = option(500, "budget in agent episodes (used unless frames is set)", positive=True)
+    frames: int | None = option(
+        None, "budget in agent frames (environment steps of the policy); overrides episodes", positive=True
+    )
+    lr: float = option(3e-4, "learning rate of V, Q and the policy (Adam)", positive=True)
+    buffer_size: int = option(1_000_000, "capacity of each replay buffer, D and D'", positive=True)
+    batch_size: int = option(128, "minibatch size M", positive=True)
+    tau: float = option(0.01, "Polyak coefficient of the target value network", positive=True, bounds=(0, 1))
+    gamma: float = option(0.99, "discount factor", bounds=(0, 1), below_high=True)
+    reward_scale: float = option(
+        5.0, "rewards are multiplied by this (the entropy temperature folded into the reward, alpha = 1/scale)",
+        positive=True,
+    )
+    normalize_obs: bool = option(
+        True, "normalize observations by running mean and std, clipped at 5 (the authors' implementation)"
+    )
+    twin_q: bool = option(False, "two Q networks with clipped double-Q (modern SAC; off in the paper)")
+    learn_alpha: bool = option(
+        False, "learn the entropy temperature towards target_entropy (modern SAC; off in the paper)"
+    )
+    target_entropy: float = option(-1.0, "target entropy per action dimension, when learn_alpha is on")
+    critic_layer_norm: bool = option(False, "LayerNorm in the hidden layers of V and Q (as in RLPD; off in the paper)")
+    bc_weight: float = option(
+        0.0, "behaviour cloning of the batch's expert samples where Q prefers the expert (Q-filter); 0 = off",
+        bounds=(0, math.inf),
+    )
+    expert_starts: float = option(
+        0.0, "probability that the expert leads an agent episode's approach (into D') before the agent takes over",
+        bounds=(0, 1),
+    )
+    residual: bool = option(
+        False, "the policy learns a correction added to the expert's command (residual learning on the scripted "
+        "expert, clipped to [-1, 1]); D' holds corrections of zero; a zero policy is the expert itself",
+    )
+    demonstrator: str = option(
+        "", "with residual: the scripted expert that acts in D' and leads expert-state starts, its steps stored as "
+        "the corrections that turn the expert's command into its own (e.g. object or oracle, which know the item "
+        "or the recording, for a policy that acts without knowing them); empty: the expert itself",
+        choices=("", *EXPERTS),
+    )
+    bf16: bool = option(False, "bfloat16 matrix products in the hidden layers (needs a CPU with AVX512-BF16 or AMX)")
+    hidden: int = option(256, "units per hidden layer", positive=True)
+    layers: int = option(2, "hidden layers per network", positive=True)
+    policy_steps: int = option(1, "environment steps with the policy into D per iteration", positive=True)
+    expert_steps: int = option(
+        1, "environment steps with the expert into D' per iteration", bounds=(0, math.inf)
+    )
+    gradient_steps: int = option(1, "gradient steps per iteration (0 would never learn)", positive=True)
+    learning_starts: int = option(
+        1000, "agent frames collected before the first gradient step", bounds=(0, math.inf)
+    )
+    epoch_frames: int = option(1000, "frames per epoch (paper: 1000)", positive=True)
+    test_every_epochs: int = option(10, "test the policy every this many epochs (paper: 10)", positive=True)
+    test_episodes: int = option(
+        10, "episodes per test, with the policy's mean action (paper: 10)", bounds=(0, math.inf)
+    )
+    test_same_episodes: bool = option(
+        False, "every test runs the same episodes (the first test's), so the best checkpoint is chosen on one set; "
+        "off: fresh episodes at each test",
+    )
+    checkpoint_every_epochs: int = option(10, "write a checkpoint every this many epochs", positive=True)
+    keep_checkpoints: int = option(3, "how many of the newest checkpoints to keep", positive=True)
+    torch_threads: int = option(
+        1, "PyTorch CPU threads (1 is fastest for these small networks on 2 cores)", positive=True
+    )
+    collector: str = option(
+        "inline",
+        "where experience is collected: inline (the paper's sequential loop) or process (a second process on a "
+        "second core, acting with the policy of one iteration's gradient steps before, while this one updates)",
+        choices=COLLECTORS,
+    )
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready (config.json): the learning settings, and the environment's under "env"."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["env"] = self.env.as_dict()
+        return out
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> TrainConfig:
+        """From a saved config.json, validated: fields added since it was written take the value they had then
+        (`ADDED_FIELDS`), other fields it lacks the preset's, retired ones are dropped. Its preset keeps the label
+        it was saved with: a version, or none (saved before versions were recorded)."""
+        added = {k: v for k, v in ADDED_FIELDS.items() if k not in values}
+        config = make_config(**added, **{k: v for k, v in values.items() if k not in RETIRED_FIELDS})
+        config.preset = values.get("preset", config.preset)
+        return config
+
+
+RETIRED_FIELDS: tuple[str, ...] = ("fused_update",)
+"""Fields of older config.json files that no longer exist (0.3: the stacked update, now the one SAC)."""
+
+
+ADDED_FIELDS: dict[str, Any] = {"residual": False, "test_same_episodes": False, "demonstrator": ""}
+"""Fields added after configs were first saved, with the behaviour of the versions before them: a config.json
+without the field gets this value, not the preset's (a preset may have taken the field up since)."""
+
+LEARNING_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(TrainConfig) if f.name != "env")
+
+
+def env_of(config: dict[str, Any]) -> EnvOptions:
+    """The environment options of a saved config (config.json, or a policy file's config)."""
+    return EnvOptions.from_dict(split_settings(config)[1])
+
+
+def split_settings(values: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(learning settings, environment options) of a flat mapping that may also hold a nested "env"."""
+    values = dict(values)
+    env = dict(values.pop("env", None) or {})
+    env.update({k: values.pop(k) for k in list(values) if k in OPTION_NAMES})
+    return values, env
+
+
 def make_config(preset: str = "paper", **overrides: Any) -> TrainConfig:
     """A validated config: the preset's values, then `overrides` (None values are ignored).
 
     `overrides` may name environment options directly (obs_set="O3") or nest them (env={"obs_set": "O3"}).
     """
-    if preset not in PRESETS:
-        raise ConfigError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
+    _check_preset(preset)
+    name = preset_name(preset)
     learning, env = split_settings(overrides)
-    preset_learning, preset_env = split_settings(PRESETS[preset])
+    preset_learning, preset_env = split_settings(PRESETS[name])
     env = {**preset_env, **{k: v for k, v in env.items() if v is not None}}
-    values: dict[str, Any] = {"preset": preset, **preset_learning}
+    label = preset if "@" in preset else f"{name}@{PRESET_VERSIONS[name]}"  # (a saved config keeps its version)
+    values: dict[str, Any] = {"preset": label, **preset_learning}
     for key, value in learning.items():
         if key not in LEARNING_FIELDS:
             raise ConfigError(f"unknown config field {key!r}; see 'prosthetic-grasp train --help'")
@@ -224,18 +259,23 @@ def _check_dataset(c: TrainConfig) -> None:
         )
 
 
+def _check_preset(preset: str) -> None:
+    """ConfigError unless `preset` is a preset's name, or NAME@VERSION of one of its versions so far."""
+    name, at, version = preset.partition("@") if isinstance(preset, str) else ("", "", "")
+    if name not in PRESETS:
+        raise ConfigError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
+    if at and not (version.isdigit() and 1 <= int(version) <= PRESET_VERSIONS[name]):
+        raise ConfigError(f"preset {preset!r}: {name} has versions 1 to {PRESET_VERSIONS[name]} (PRESET_VERSIONS)")
+
+
 def validate(c: TrainConfig) -> None:
-    """Raise ConfigError naming the first field that cannot work."""
-
-    def bad(name: str, allowed: str) -> ConfigError:
-        return ConfigError(f"{name}={getattr(c, name)!r} is not allowed: {allowed}")
-
-    if c.preset not in PRESETS:
-        raise bad("preset", f"choose one of {', '.join(PRESETS)}")
-    if c.expert not in EXPERTS:
-        raise bad("expert", f"choose one of {', '.join(EXPERTS)}")
-    if c.demonstrator and c.demonstrator not in EXPERTS:
-        raise bad("demonstrator", f"choose one of {', '.join(EXPERTS)}, or leave it empty (the expert itself)")
+    """Raise ConfigError naming the first field that cannot work: each field as its declaration allows
+    (settings.check_settings, which also gives each its canonical form), then the rules between fields."""
+    try:
+        check_settings(c)
+    except SettingError as exc:
+        raise ConfigError(str(exc)) from None
+    _check_preset(c.preset)
     if c.demonstrator and not c.residual:
         raise ConfigError(f"demonstrator={c.demonstrator!r} acts beside the expert a residual policy corrects: set "
                           f"residual=true, or expert={c.demonstrator!r} without it")  # fmt: skip
@@ -246,51 +286,10 @@ def validate(c: TrainConfig) -> None:
         c.env.human_reaches()  # the recordings load and the selection is not empty
     except EnvOptionError as exc:
         raise ConfigError(str(exc)) from None
-    if not (isinstance(c.beta, int | float) and 0.0 <= c.beta <= 1.0):
-        raise bad("beta", "must be in [0, 1]")
     if c.frames is None and c.episodes is None:
         raise ConfigError("no budget: set episodes or frames")
-    for name in ("episodes", "frames"):
-        value = getattr(c, name)
-        if value is not None and (not isinstance(value, int) or value <= 0):
-            raise bad(name, "the budget must be a whole number > 0")
-    for name in ("lr", "reward_scale", "tau"):
-        value = getattr(c, name)
-        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-            raise bad(name, "must be a finite number > 0")
-    if c.tau > 1:
-        raise bad("tau", "must be in (0, 1]")
-    if not 0 <= c.gamma < 1:
-        raise bad("gamma", "must be in [0, 1)")
-    for name in (
-        "buffer_size",
-        "batch_size",
-        "hidden",
-        "layers",
-        "policy_steps",
-        "epoch_frames",
-        "test_every_epochs",
-        "checkpoint_every_epochs",
-        "keep_checkpoints",
-        "torch_threads",
-    ):
-        value = getattr(c, name)
-        if not isinstance(value, int) or value <= 0:
-            raise bad(name, "must be a whole number > 0")
-    if not isinstance(c.gradient_steps, int) or c.gradient_steps < 1:
-        raise bad("gradient_steps", "the update ratio must be a whole number >= 1 (0 would never learn)")
-    for name in ("expert_steps", "learning_starts", "test_episodes"):
-        value = getattr(c, name)
-        if not isinstance(value, int) or value < 0:
-            raise bad(name, "must be a whole number >= 0")
-    if not (isinstance(c.bc_weight, int | float) and math.isfinite(c.bc_weight) and c.bc_weight >= 0):
-        raise bad("bc_weight", "must be a finite number >= 0")
-    if not (isinstance(c.expert_starts, int | float) and 0.0 <= c.expert_starts <= 1.0):
-        raise bad("expert_starts", "is a probability: must be in [0, 1]")
     if c.bc_weight > 0 and c.beta == 0:
         raise ConfigError(f"bc_weight={c.bc_weight} clones the expert samples of a batch: it needs beta > 0")
-    if c.collector not in COLLECTORS:
-        raise bad("collector", f"choose one of {', '.join(COLLECTORS)}")
     cores = usable_cores()
     if c.collector == "process" and c.torch_threads + 1 > cores:
         fix = f"use torch_threads={cores - 1} or collector=inline" if cores > 1 else "use collector=inline"

@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 from typing import IO
 
-from prosthetic_grasp.experiments.training.config import ConfigError, TrainConfig
+from prosthetic_grasp.experiments.training.config import ConfigError, TrainConfig, preset_name
 
 LOCK_NAME = "run.lock"  # held by the process training the directory
 
@@ -63,7 +63,7 @@ def lock_run_dir(run_dir: Path, owner: str) -> IO[str]:
 
 def default_run_dir(config: TrainConfig) -> Path:
     """runs/<preset>-<obs_set>-beta<beta>-seed<seed>."""
-    return Path("runs") / f"{config.preset}-{config.env.obs_set}-beta{config.beta:g}-seed{config.seed}"
+    return Path("runs") / f"{preset_name(config.preset)}-{config.env.obs_set}-beta{config.beta:g}-seed{config.seed}"
 
 
 def read_run_config(run_dir: Path, **budget: int | None) -> TrainConfig:
