@@ -155,16 +155,16 @@ def test_bf16_on_a_cpu_without_it_is_refused(tmp_path, capsys, monkeypatch):
 
 
 def test_best_policy_ties_in_success_go_to_the_higher_return(tmp_path, monkeypatch):
+    from prosthetic_grasp.experiments.training.records.best_policy import BestPolicy
+
     t = Trainer(make_config(seed=0, **SMALL), tmp_path / "run")
-    t.run_dir.mkdir(parents=True)
-    t._writer = t._tensorboard()
+    t.records = [BestPolicy()]
     results = iter([(30.0, 1.0), (20.0, 1.0), (42.0, 1.0), (43.0, 0.9)])  # (return, success) of four tests
     monkeypatch.setattr(t, "test", lambda: next(results))
     kept = []
     monkeypatch.setattr(t, "save_policy", lambda path: kept.append(t.best_test_return))
     for epoch in range(4):
-        t._record_test(epoch)
-    t._writer.close()
+        t.record_test(epoch)
     assert kept == [30.0, 42.0]  # the first test, then the tie with a higher return; never a lower success
 
 

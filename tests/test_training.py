@@ -194,7 +194,7 @@ def test_training_process_killed_at_a_random_moment_resumes_and_matches(tmp_path
         (["--frames", "0"], "frames=0"),
         (["--episodes", "0"], "episodes=0"),
         (["--no-such-field", "3"], "unrecognized arguments: --no-such-field"),
-        (["--collector", "threads"], "collector='threads' is not allowed: choose one of inline, process"),
+        (["--collector", "threads"], "unknown collector 'threads'; choose one of inline, process"),
     ],
 )
 def test_bad_config_is_one_line_exit_2_before_any_work(tmp_path, flags, needle):
@@ -410,14 +410,15 @@ def test_a_checkpoint_path_that_is_a_directory_is_skipped_with_a_warning(tmp_pat
 
 
 def test_a_diverging_critic_is_reported_once(tmp_path, capsys):
+    from prosthetic_grasp.experiments.training.records.q_watchdog import QWatchdog, q_bound
+
     t = Trainer(make_config(seed=0, **TINY), tmp_path / "run")
-    assert t.q_bound() == pytest.approx(2 * 5.0 / (1 - 0.99))
-    t.last_losses = {"loss_pi": -10.0}
-    t._check_q_bound()
+    assert q_bound(t.config) == pytest.approx(2 * 5.0 / (1 - 0.99))
+    watchdog = QWatchdog()
+    watchdog.updated(t, {"loss_pi": -10.0})
     assert capsys.readouterr().err == ""
     for q in (2e3, 1e15):
-        t.last_losses = {"loss_pi": -q}
-        t._check_q_bound()
+        watchdog.updated(t, {"loss_pi": -q})
     err = capsys.readouterr().err
     assert err.count("warning:") == 1 and "critic is diverging" in err and "2e+03" in err
 

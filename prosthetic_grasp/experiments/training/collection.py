@@ -23,6 +23,7 @@ import torch.multiprocessing as mp
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
 from prosthetic_grasp.agent.normalization import ObservationNormalizer
+from prosthetic_grasp.agent.replay_buffer import ReplayBuffer
 from prosthetic_grasp.agent.sac import policy_action
 from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
 from prosthetic_grasp.experiments.training.config import TrainConfig
@@ -280,3 +281,18 @@ class ActorProcess:
             self._process.kill()
             self._process.join()
         self._conn.close()
+
+
+def fill_from_dataset(buffer: ReplayBuffer, normalizer: ObservationNormalizer, path: str) -> None:
+    """An expert buffer D' filled from a recorded Minari dataset (`expert_dataset`; the expert stream then stays
+    idle), its observations shown to the normalizer; ValueError if they exceed the buffer."""
+    from prosthetic_grasp.experiments.datasets.demos import demo_transitions  # (minari: only where it is asked for)
+
+    demos, _ = demo_transitions(path)
+    if len(demos["obs"]) > buffer.capacity:
+        raise ValueError(f"{path}: {len(demos['obs'])} transitions exceed buffer_size {buffer.capacity}")
+    for i in range(len(demos["obs"])):
+        buffer.add(demos["obs"][i], demos["action"][i], float(demos["reward"][i]), demos["next_obs"][i],
+                   bool(demos["terminated"][i]))  # fmt: skip
+    normalizer.update(demos["obs"])
+    normalizer.update(demos["next_obs"][-1:])
