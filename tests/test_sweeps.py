@@ -201,3 +201,38 @@ def test_a_failing_job_ends_the_pool_at_once():
     with pytest.raises(ValueError, match="non-negative"):
         map_in_processes(time.sleep, [(60,), (-1,), (60,)], workers=2)
     assert time.monotonic() - start < 45
+
+
+def test_a_study_registered_beside_the_figures_plans_prepares_and_reports(tmp_path, monkeypatch):
+    """The experiment command runs any registered study (study.Study): its plan's trials, its preparation before
+    any trial trains, its own report after; the sweep's table and figure come with it."""
+    from prosthetic_grasp.experiments.studies import experiment
+    from prosthetic_grasp.experiments.studies.study import Plan, StudyReport
+    from prosthetic_grasp.experiments.studies.sweeps import Trial
+
+    calls = []
+
+    class TwoSeedsOfOneSetting:
+        name = "toy"
+
+        def plan(self, seeds, base, checkpoint):
+            return Plan([Trial("toy", (), seed) for seed in range(seeds)], {**base, "beta": 0.5}, base)
+
+        def prepare(self, out, plan, sources, workers, progress):
+            calls.append(("prepare", (out / "trials").exists()))
+            return StudyReport()
+
+        def report(self, out, plan):
+            done = [t.name for t in plan.trials if (trial_dir(out, t) / "policy.pt").exists()]
+            calls.append(("report", done))
+            return StudyReport(summary={"finished": done})
+
+    monkeypatch.setitem(experiment.STUDIES, "toy", TwoSeedsOfOneSetting())
+    base = {"frames": 200, "learning_starts": 100, "epoch_frames": 100, "test_every_epochs": 1, "test_episodes": 1,
+            "hidden": 32, "buffer_size": 5000, "batch_size": 32}  # fmt: skip
+    report = experiment.run_experiment("toy", 2, base=base, out=tmp_path / "toy", workers=1, progress=False)
+    assert calls == [("prepare", False), ("report", ["toy-seed0", "toy-seed1"])]
+    assert report.finished == 2 and report.held_out == {"finished": ["toy-seed0", "toy-seed1"]}
+    saved = json.loads((tmp_path / "toy" / "trials" / "toy-seed1" / "config.json").read_text())
+    assert saved["beta"] == 0.5 and saved["seed"] == 1  # the plan's base, each trial's seed
+    assert json.loads((tmp_path / "toy" / "sweep.json").read_text())["base"] == base  # the request, as asked

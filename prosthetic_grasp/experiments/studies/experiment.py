@@ -1,7 +1,7 @@
-"""One experiment end to end (`prosthetic-grasp experiment`): check the request, run the sweep's unfinished
-trials on an engine, and write its table, summary and figure from the trials finished so far. The experiments
-are the paper's figures (sweeps.EXPERIMENTS) and the leave-one-subject-out study on recorded reaches
-(human_loso)."""
+"""One experiment end to end (`prosthetic-grasp experiment`): check the request, let the study plan and prepare
+its trials, run the unfinished ones on an engine, and write the sweep's table, summary and figure and the study's
+own report from the trials finished so far. The experiments are the registered studies (`STUDIES`, each a
+study.Study): the paper's figures and the leave-one-subject-out study on recorded reaches."""
 
 from __future__ import annotations
 
@@ -15,13 +15,19 @@ from typing import Any
 from tqdm import tqdm
 
 from prosthetic_grasp.experiments.atomic_files import atomic_write_text
-from prosthetic_grasp.experiments.studies import human_loso, sweeps
+from prosthetic_grasp.experiments.studies import sweeps
+from prosthetic_grasp.experiments.studies.human_loso import LeaveOneSubjectOut
 from prosthetic_grasp.experiments.studies.process_pool import check_workers, default_workers
+from prosthetic_grasp.experiments.studies.study import FIGURES, Plan, Study
 from prosthetic_grasp.experiments.studies.sweep_statistics import figure_png, markdown_table, summarize
 from prosthetic_grasp.experiments.training.config import ConfigError
 
 ENGINES: tuple[str, ...] = ("local", "ray")
-EXPERIMENT_NAMES: tuple[str, ...] = (*sweeps.EXPERIMENTS, human_loso.NAME)
+_REGISTERED: tuple[Study, ...] = (*FIGURES, LeaveOneSubjectOut())
+STUDIES: dict[str, Study] = {study.name: study for study in _REGISTERED}
+"""The experiments `prosthetic-grasp experiment NAME` runs, by name."""
+
+EXPERIMENT_NAMES: tuple[str, ...] = tuple(STUDIES)
 
 
 class ExperimentError(ValueError):
@@ -39,8 +45,8 @@ class ExperimentReport:
     failed: list[dict[str, Any]] = field(default_factory=list)
     summary: dict[str, Any] = field(default_factory=dict)
     files: list[Path] = field(default_factory=list)
-    held_out: dict[str, Any] = field(default_factory=dict)  # human-loso: human_loso.loso_summary
-    oracle_from: dict[str, Path] = field(default_factory=dict)  # human-loso: oracle tables taken, by subject
+    held_out: dict[str, Any] = field(default_factory=dict)  # the study's summary (human-loso: loso_summary)
+    oracle_from: dict[str, Path] = field(default_factory=dict)  # tables the study took (human-loso: oracle ones)
 
 
 def _check_engine(engine: str, workers: int, address: str | None) -> None:
@@ -117,39 +123,29 @@ def run_experiment(
     workers = workers or max(default_workers() // cores_a_trial, 1)
     out = Path(out or f"runs/{name}")
     sources = [Path(d) for d in reuse]
-    if name not in EXPERIMENT_NAMES:
-        raise ExperimentError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENT_NAMES)}")
+    if name not in STUDIES:
+        raise ExperimentError(f"unknown experiment {name!r}; choose one of {', '.join(STUDIES)}")
     _check_engine(engine, workers, address)
     if asked and address is None and workers * cores_a_trial > default_workers():
         raise ExperimentError(f"collector=process takes two cores a trial: --workers {workers} would need "
                               f"{cores_a_trial * workers} of this machine's {default_workers()}; use --workers "
                               f"{max(default_workers() // cores_a_trial, 1)}")  # fmt: skip
-    spec_base = base
-    if name == human_loso.NAME:
-        base = spec_base = {**human_loso.DEFAULT_BASE, **base}
-        try:
-            study = human_loso.study_options(base)
-            trials = human_loso.make_trials(human_loso.study_subjects(study), seeds)
-            after: sweeps.AfterTraining | None = human_loso.HeldOutTest(checkpoint)
-        except human_loso.LosoError as exc:
-            raise ExperimentError(str(exc)) from None
-        base = {k: v for k, v in base.items() if k != "subjects"}  # each fold sets its own
-    else:
-        if checkpoint != "final":
-            raise ExperimentError(f"--checkpoint {checkpoint} chooses the policy of the held-out test: it is for "
-                                  "human-loso; a figure plots every test of its trials")  # fmt: skip
-        trials, after = sweeps.make_trials(name, seeds), None
+    study = STUDIES[name]
+    try:
+        plan: Plan = study.plan(seeds, base, checkpoint)
+    except ValueError as exc:
+        raise ExperimentError(str(exc)) from None
+    trials, base, after = plan.trials, plan.base, plan.after
     _check_request(name, trials, base, out, sources, report_only)
     try:
-        sweeps.check_or_write_spec(out, sweeps.sweep_spec(name, seeds, spec_base))
+        sweeps.check_or_write_spec(out, sweeps.sweep_spec(name, seeds, plan.spec_base))
         if not report_only:
             sweeps.check_trained_trials(out, trials, base)
     except ValueError as exc:
         raise ExperimentError(str(exc)) from None
     report = ExperimentReport(out, trials=len(trials), finished=0)
-    if name == human_loso.NAME and not report_only:
-        report.oracle_from = human_loso.take_oracle_tables(out, study, sources)
-        _build_oracle(out, study, workers, progress)
+    if not report_only:
+        report.oracle_from = study.prepare(out, plan, sources, min(workers, default_workers()), progress).taken_from
     report.reused = sweeps.reuse_finished(out, trials, base, sources)
 
     finished = sum(sweeps.is_finished(out, t, after) for t in trials)
@@ -171,20 +167,10 @@ def run_experiment(
     report.failed = [r for r in results if r["status"] == "failed"]
     report.finished = sum(sweeps.is_finished(out, t, after) for t in trials)
     _write_results(report, name, trials, after)
-    if isinstance(after, human_loso.HeldOutTest):
-        report.held_out = human_loso.loso_summary(out, trials, base, after)
-        report.files += human_loso.write_report(out, report.held_out)
+    own = study.report(out, plan)
+    report.held_out = own.summary
+    report.files += own.files
     return report
-
-
-def _build_oracle(out: Path, study: Any, workers: int, progress: bool) -> None:
-    """The expert family on every reach of the study, on the local pool (kept per subject, so it resumes)."""
-    remaining = human_loso.oracle_reaches(out, study)
-    bar = tqdm(total=remaining, unit="reach", desc="oracle (48 expert variants)", disable=not (progress and remaining))
-    try:
-        human_loso.build_oracle(out, study, min(workers, default_workers()), on_done=lambda i, row: bar.update(1))
-    finally:
-        bar.close()
 
 
 def _write_results(report: ExperimentReport, name: str, trials: list[sweeps.Trial],

@@ -33,6 +33,7 @@ from prosthetic_grasp.experiments.studies.solvability import (
     reach_outcomes,
     read_table,
 )
+from prosthetic_grasp.experiments.studies.study import Plan, StudyReport
 from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
 from prosthetic_grasp.experiments.studies.sweeps import Trial, trial_config, trial_dir
 from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, member_index
@@ -337,3 +338,36 @@ def write_report(out: Path, summary: dict[str, Any]) -> list[Path]:
     atomic_write_text(files[1], markdown_table(summary))
     figure_png(summary, files[2])
     return files
+
+
+class LeaveOneSubjectOut:
+    """The study as the `experiment` command runs it (study.Study): a fold per subject and seed, the oracle tables
+    first, the held-out test after each fold's training, and its report (loso.json, loso.md, loso.png)."""
+
+    name = NAME
+
+    def plan(self, seeds: int, base: dict[str, Any], checkpoint: str) -> Plan:
+        spec_base = {**DEFAULT_BASE, **base}
+        options = study_options(spec_base)
+        trials = make_trials(study_subjects(options), seeds)
+        each = {k: v for k, v in spec_base.items() if k != "subjects"}  # each fold sets its own
+        return Plan(trials, each, spec_base, HeldOutTest(checkpoint), context=options)
+
+    def prepare(self, out: Path, plan: Plan, sources: Sequence[Path], workers: int, progress: bool) -> StudyReport:
+        """The oracle tables: taken from `sources` of the same world where they have them, the rest computed."""
+        from tqdm import tqdm
+
+        taken = take_oracle_tables(out, plan.context, sources)
+        remaining = oracle_reaches(out, plan.context)
+        bar = tqdm(total=remaining, unit="reach", desc="oracle (48 expert variants)",
+                   disable=not (progress and remaining))  # fmt: skip
+        try:
+            build_oracle(out, plan.context, workers, on_done=lambda i, row: bar.update(1))
+        finally:
+            bar.close()
+        return StudyReport(taken_from=taken)
+
+    def report(self, out: Path, plan: Plan) -> StudyReport:
+        assert isinstance(plan.after, HeldOutTest)
+        summary = loso_summary(out, plan.trials, plan.base, plan.after)
+        return StudyReport(summary=summary, files=write_report(out, summary))
