@@ -206,3 +206,28 @@ def test_clean_shrinks_a_finished_distillation(teacher_dir, tmp_path, capsys):
     assert (out / "checkpoints").is_dir()
     assert main(["clean", str(out), "--keep", "policies", "--json"]) == 0
     assert not (out / "checkpoints").exists() and (out / "policy.pt").is_file()
+
+
+def test_a_touch_teacher_reads_in_the_students_world_what_it_saw_in_its_own():
+    """A teacher trained with obs_extra touch (the prosthesis world's) labels the student's episodes from the
+    state and the student's own touch sensors: the vector it saw in its own world, value for value."""
+    from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+    from prosthetic_grasp.expert import ScriptedExpert
+
+    world = dict(transport="human", closing_time=0.8, user="waits", carry="compliant")
+    own = ProstheticGraspEnv(obs_extra="touch", **world)
+    student = ProstheticGraspEnv(obs_set="O6", image_size=16, **world)
+    expert = ScriptedExpert.preset("reach")
+    (obs, info), _ = own.reset(seed=4), student.reset(seed=4)
+    touched = 0
+    for _ in range(200):
+        np.testing.assert_array_equal(student.state_observation("O0", ("touch",)), obs)
+        touched += bool(obs[-6:].any())
+        action = expert(obs, info)
+        obs, _, terminated, truncated, info = own.step(action)
+        student.step(action)
+        if terminated or truncated:
+            break
+    assert touched > 10
+    with pytest.raises(ValueError, match="for touch the hand's sensors"):
+        ProstheticGraspEnv(**world).state_observation("O0", ("touch",))

@@ -187,7 +187,7 @@ class ProstheticGraspEnv(gym.Env):
         self.max_episode_steps = longest_episode(options, self.reaches, randomization.transport_duration or ())
         self.episode_steps = self.max_episode_steps
         self.action_space = spaces.Box(-1.0, 1.0, (options.n_actions(),), dtype=np.float32)
-        self._layouts: dict[str, list[tuple[str, int, int]]] = {}
+        self._layouts: dict[tuple[str, ...], list[tuple[str, int, int]]] = {}  # (set, extra...) -> its layout
         self.palm_camera: PalmCamera | None = None
         if self.pixels:
             self.palm_camera = palm_camera_for(self.model, self.hand.name, self.hand.camera, options.obs_set,
@@ -321,16 +321,18 @@ class ProstheticGraspEnv(gym.Env):
         """What the hand itself measures now (O6's "sensed"; Scene.sensed); `closure` if read already."""
         return self.scene.sensed(self.scene.closure() if closure is None else closure, self._touch_reading)
 
-    def state_observation(self, obs_set: str) -> np.ndarray:
-        """The noiseless observation vector of state set `obs_set` (O0-O5) now, whatever this environment's own
-        set: what a state-based teacher sees of the student's world (`prosthetic-grasp distill`)."""
-        if obs_set not in OBS_SETS:
-            raise ValueError(f"state_observation needs a state set ({', '.join(OBS_SETS)}), got {obs_set!r}")
-        if obs_set not in self._layouts:
-            self._layouts[obs_set] = obs_set_layout(obs_set, self.hand.n_joints)
+    def state_observation(self, obs_set: str, extra: tuple[str, ...] = ()) -> np.ndarray:
+        """State set `obs_set` (O0-O5) and `extra` elements now, whatever this environment's own set, free of noise
+        and delay: what a state teacher sees of the student's world (`distill`; touch: its sensors' reading)."""
+        if obs_set not in OBS_SETS or ("touch" in extra and not self._touch_sites):
+            raise ValueError(f"state_observation needs a state set ({', '.join(OBS_SETS)}), got {obs_set!r}, and "
+                             "for touch the hand's sensors in this environment")  # fmt: skip
+        key = (obs_set, *extra)
+        if key not in self._layouts:
+            self._layouts[key] = obs_set_layout(obs_set, self.hand.n_joints, extra, len(self._touch_sites))
         r_rel = self.scene.r_rel()
         distance = math.hypot(float(r_rel[0]), float(r_rel[1]))
-        return self._state_vector(self._layouts[obs_set], r_rel, distance, self.scene.closure())
+        return self._state_vector(self._layouts[key], r_rel, distance, self.scene.closure())
 
     def _observe(self, lift: float) -> tuple[Observation, dict[str, Any]]:
         """The observation of the chosen set and the info dict, sharing one set of reads."""

@@ -4,7 +4,8 @@ Iteration 0: the teacher acts and each step is recorded as (image, sensed, the t
 later iteration the student acts, the teacher labels the states the student reaches, and the student is
 trained again on everything gathered so far (mean squared error on the command, random-shift augmentation
 of the images, as DrQ). The teacher reads the noiseless state of the student's own world
-(`ProstheticGraspEnv.state_observation`); the student never sees it.
+(`ProstheticGraspEnv.state_observation`, with its `obs_extra` elements: touch is the student's own sensors'
+reading); the student never sees the state.
 
 A distillation is a run directory: `config.json`, `policy.pt` (the latest student) and `best_policy.pt` (by
 test success), `metrics.csv` and `learning_curve.png`, and `checkpoints/` (the student, its optimizer and
@@ -56,15 +57,17 @@ def student_options(teacher: RunPolicy, given: Mapping[str, Any]) -> EnvOptions:
     teacher cannot teach in it (not a state policy, or another action mode)."""
     if teacher.env_options.obs_set == "O6" or not isinstance(teacher, TrainedPolicy):
         raise ValueError("the teacher must be a state policy (O0-O5); this run is itself a camera student")
-    if teacher.env_options.obs_extra:
-        raise ValueError(f"the teacher sees obs_extra={teacher.env_options.obs_extra!r}, which distillation does not "
-                         "show it: distill a teacher trained without obs_extra")
+    if teacher.env_options.object_size_error:
+        raise ValueError(f"the teacher sees the object's size with an error (object_size_error="
+                         f"{teacher.env_options.object_size_error:g}), which distillation does not reproduce: "
+                         "distill a teacher trained without it")  # fmt: skip
     if teacher.env_options.obs_history > 1:
         raise ValueError(f"the teacher sees obs_history={teacher.env_options.obs_history} frames and distillation "
                          "shows it the present one: distill a teacher trained with obs_history 1")
     given = {**given, "obs_set": given.get("obs_set", "O6")}  # the student's input, then the teacher's world
     world = teacher.env_options.for_run(**{k: v for k, v in given.items() if k not in POLICY_INPUT})
-    options = world.replace(**{k: v for k, v in given.items() if k in POLICY_INPUT})
+    # (the teacher's obs_extra it reads itself, state_observation; the student's touch is in O6's "sensed")
+    options = world.replace(**{"obs_extra": "", **{k: v for k, v in given.items() if k in POLICY_INPUT}})
     if options.obs_set != "O6":
         raise ValueError(f"the student observes O6; got --obs-set {options.obs_set}")
     if options.image_size < MIN_IMAGE_SIZE:
@@ -110,7 +113,8 @@ class Distiller:
 
     def label(self, info: Mapping[str, Any]) -> np.ndarray:
         """The teacher's command for the environment's state now (`info`: the step's, for a residual teacher)."""
-        return self.teacher(self.env.state_observation(self.teacher.env_options.obs_set), info)
+        teacher = self.teacher.env_options
+        return self.teacher(self.env.state_observation(teacher.obs_set, teacher.extra_elements()), info)
 
     def gather(self, iteration: int) -> dict[str, np.ndarray]:
         """One iteration's episodes: the teacher acts in iteration 0, the student after; the teacher labels all."""
