@@ -4,7 +4,9 @@ The work lives where it belongs (env/, expert/, experiments/); here, a mistake i
 one line on stderr and exit code 2. Flags of settings are made from their declarations (`flags.add_flags` over
 `EnvOptions`, `TrainConfig` and `DistillConfig`). One module per family of commands: `world` (rollout, demos,
 objects, hand, doctor), `train` (train, distill, export, clean), `evaluate` (evaluate, figure) and `studies`
-(experiment, solvable); `common` holds what they share.
+(experiment, solvable); `common` holds what they share. Imports are at the top of each module, except those that
+bring in PyTorch, Ray, matplotlib or Minari (a second or more each, benchmarks/cli_startup.py): those are made
+inside the command that needs them, so `--help` and a refused flag stay instant.
 """
 
 from __future__ import annotations

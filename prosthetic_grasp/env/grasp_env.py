@@ -202,13 +202,8 @@ class ProstheticGraspEnv(gym.Env):
         self.transport: Transport | None = None
         self._steps, self._episode_return, self._initial_distance_xy = 0, 0.0, 1.0
 
-    @property
-    def model(self) -> mujoco.MjModel:  # (the scene's, with this episode's draws written in)
-        return self.scene.model
-
-    @property
-    def data(self) -> mujoco.MjData:
-        return self.scene.data
+    model = property(lambda self: self.scene.model, doc="The compiled scene, with this episode's draws written in.")
+    data = property(lambda self: self.scene.data, doc="The scene's MjData.")
 
     def step(self, action: np.ndarray) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
         """Apply one finger command for one control step (10 physics steps)."""
@@ -311,7 +306,7 @@ class ProstheticGraspEnv(gym.Env):
     def table_force(self) -> float:
         return self.scene.table_force()
 
-    def object_contacts(self) -> list[tuple[int, int]]:
+    def object_contacts(self) -> list[tuple[int, int]]:  # (contact index, hand body)
         return self.scene.object_contacts()
 
     def hand_object_contacts(self) -> int:
