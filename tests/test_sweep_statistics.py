@@ -40,4 +40,6 @@ def test_wilson_interval_holds_the_rate_and_stays_in_0_1():
     low, high = wilson_interval(9, 10)
     assert 0.0 <= low < 0.9 < high <= 1.0
     assert wilson_interval(10, 10)[1] == 1.0
+    for n in range(1, 300):  # exactly 1 and 0 at every size: a perfect record is never below a perfect rule
+        assert wilson_interval(n, n)[1] == 1.0 and wilson_interval(0, n)[0] == 0.0
     assert all(np.isnan(wilson_interval(0, 0)))

@@ -21,7 +21,11 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     p = successes / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    # At no or every success the bound is exactly 0 or 1 (in floating point, 1 - 1e-16 would put a policy that
+    # grasped every reach below a rule that did too).
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == n else min(1.0, centre + half)
+    return (low, high)
 
 
 def _by_setting(rows: list[dict[str, Any]]) -> dict[str, dict[int, list[dict[str, Any]]]]:
