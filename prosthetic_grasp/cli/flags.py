@@ -9,12 +9,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import types
-import typing
 from collections.abc import Callable, Iterable
 from typing import Any
 
-from prosthetic_grasp.env.settings import help_text
+from prosthetic_grasp.env.settings import declared_kinds, help_text
 
 
 def parse_bool(text: str) -> bool:
@@ -36,24 +34,15 @@ def parse_range(text: str) -> tuple[float, float]:
     return low, high
 
 
-def _reader(annotation: Any) -> Callable[[str], Any] | None:
-    """How a flag's text becomes a value of this type; None for a type that is not a flag (a nested dataclass)."""
-    if isinstance(annotation, types.UnionType) or typing.get_origin(annotation) is typing.Union:
-        (annotation,) = [a for a in typing.get_args(annotation) if a is not type(None)]  # `int | None` -> int
-    if typing.get_origin(annotation) is tuple:
-        return parse_range
-    if annotation is bool:
-        return parse_bool
-    if annotation in (int, float, str):
-        return annotation
-    return None
+READERS: dict[str, Callable[[str], Any]] = {"text": str, "bool": parse_bool, "whole": int, "number": float,
+                                            "range": parse_range, "whole range": parse_range}  # fmt: skip
+"""How a flag's text becomes a value of each kind of setting (settings.declared_kinds; a tuple of texts is no flag)."""
 
 
 def flag_fields(cls: type) -> dict[str, Callable[[str], Any]]:
-    """Each field of dataclass `cls` that is a flag, with how its text is read."""
-    hints = typing.get_type_hints(cls)
-    readers = {f.name: _reader(hints[f.name]) for f in dataclasses.fields(cls)}
-    return {name: reader for name, reader in readers.items() if reader is not None}
+    """Each field of dataclass `cls` that is a flag (declared with `option()`), with how its text is read."""
+    kinds = declared_kinds(cls)
+    return {name: READERS[kind] for name, (kind, _) in kinds.items() if kind in READERS}
 
 
 def flag_name(field: str) -> str:

@@ -40,7 +40,7 @@ from prosthetic_grasp.env.rendering import make_renderer
 from prosthetic_grasp.env.scene import Scene
 from prosthetic_grasp.env.sensing import Sensing
 from prosthetic_grasp.env.transport import PathTransport, Transport
-from prosthetic_grasp.env.user_model import SETTLE_TIME, UserReplay, sees_grip
+from prosthetic_grasp.env.user_model import SETTLE_STEPS, UserReplay, sees_grip
 
 RENDER_MODES: tuple[str, ...] = ("rgb_array",)
 
@@ -134,7 +134,6 @@ class ProstheticGraspEnv(gym.Env):
     the scene).
     """
 
-
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": round(1.0 / sc.CONTROL_TIMESTEP)}
     action_space: spaces.Box
     observation_space: spaces.Box | spaces.Dict
@@ -176,7 +175,7 @@ class ProstheticGraspEnv(gym.Env):
         self._touch_sites: tuple[str, ...] = self.hand.touch_sites if wants_touch else ()
         self._sizes = element_sizes(self.hand.n_joints, len(self._touch_sites))
         self._touch_reading = np.zeros(len(self._touch_sites))
-        self._recent_closure: deque = deque(maxlen=round(SETTLE_TIME / sc.CONTROL_TIMESTEP) + 1)
+        self._recent_closure: deque = deque(maxlen=SETTLE_STEPS)
         self._catalogue: tuple[CatalogueItem, ...] = options.object_draw()  # (repeated by weight)
         self.scene = Scene(options, self.hand, any(i.shape == "mug" for i in self._catalogue), self._touch_sites)
         cameras = [self.model.camera(i).name for i in range(self.model.ncam)]

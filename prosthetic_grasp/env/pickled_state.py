@@ -13,6 +13,7 @@ from prosthetic_grasp.env.hands import load_hand
 from prosthetic_grasp.env.observations import element_sizes
 from prosthetic_grasp.env.scene import Scene
 from prosthetic_grasp.env.sensing import Sensing
+from prosthetic_grasp.env.user_model import SETTLE_STEPS
 
 FLAT_SCENE: tuple[str, ...] = (
     "_hand_body", "_hand_qadr", "_obj_qadr", "_pos_idx", "_vel_idx", "_hand_dofadr", "_proximal_qadr",
@@ -24,8 +25,8 @@ FLAT_SCENE: tuple[str, ...] = (
 )  # fmt: skip
 """What 0.3 and 0.4 pickled in the environment itself, which the scene and the sensing now hold."""
 
-MISSING_BEFORE_0_5: dict[str, Any] = {"pixels": False, "palm_camera": None, "_layouts": {}, "_catalogue": (),
-                                      "_touch_sites": (), "_touch_reading": np.zeros(0)}  # fmt: skip
+MISSING_IN_OLDER: dict[str, Any] = {"pixels": False, "palm_camera": None, "_layouts": {}, "_catalogue": (),
+                                    "_touch_sites": (), "_touch_reading": np.zeros(0)}  # fmt: skip
 """What an older pickle may lack, as it was before it existed (and `_recent_closure`, made below)."""
 
 
@@ -56,7 +57,7 @@ def restore_env(env: Any, state: dict[str, Any]) -> None:
 def _from_flat(old: dict[str, Any]) -> dict[str, Any]:
     """This version's state from an environment pickled by 0.4 (indices and MuJoCo's state in the environment) or
     0.3 (its own, maybe randomized, model and data instead)."""
-    state = {**MISSING_BEFORE_0_5, "_recent_closure": deque(maxlen=11)}
+    state = {**MISSING_IN_OLDER, "_recent_closure": deque(maxlen=SETTLE_STEPS)}
     state |= {k: v for k, v in old.items() if k not in FLAT_SCENE}
     options, world = state["options"], {**dict.fromkeys(state["randomization"].sample_names()), **state["world"]}
     hand = load_hand(options.hand)

@@ -81,9 +81,14 @@ def check_settings(obj: Any) -> None:
         object.__setattr__(obj, name, checked_value(name, getattr(obj, name), kind, optional, meta))
 
 
+def _unit(meta: Mapping[str, Any]) -> str:
+    """A setting's unit as a message appends it (" N/m"; none for a factor, "x")."""
+    return f" {meta['unit']}" if meta["unit"] and meta["unit"] != "x" else ""
+
+
 def _number_rule(meta: Mapping[str, Any], whole: bool) -> str:
     """What a number within its bounds must be, in words: "a whole number >= 0", "in [0, 1)"."""
-    unit = f" {meta['unit']}" if meta["unit"] and meta["unit"] != "x" else ""
+    unit = _unit(meta)
     kind = "a whole number" if whole else "a finite number"
     bounds = meta["bounds"]
     if bounds[1] == math.inf:
@@ -117,7 +122,7 @@ def checked_value(name: str, value: Any, kind: str, optional: bool, meta: Mappin
         if not items or unknown:
             raise SettingError(f"{name}={value!r}: choose from {', '.join(choices)}", name)
         return items
-    unit = f" {meta['unit']}" if meta["unit"] and meta["unit"] != "x" else ""
+    unit = _unit(meta)
     if kind in ("range", "whole range"):
         try:
             low, high = (float(v) for v in value)

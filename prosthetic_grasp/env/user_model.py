@@ -19,6 +19,7 @@ from collections import deque
 
 import numpy as np
 
+from prosthetic_grasp.env import scene_constants as sc
 from prosthetic_grasp.env.reach_replay import HumanReachTransport, interpolate_quats
 
 USERS: tuple[str, ...] = ("replay", "waits", "hurried")
@@ -29,6 +30,8 @@ RAMP_TIME: float = 0.3  # (s) the playback rate changes from one value to the ne
 LIFT_RISE: float = 0.002  # (m) the lift begins where the palm has risen this far above its height at `reached`
 SETTLE_TIME: float = 0.2  # (s) closure that changed less than SETTLE_CLOSURE over this long has settled
 SETTLE_CLOSURE: float = 0.005
+SETTLE_STEPS: int = round(SETTLE_TIME / sc.CONTROL_TIMESTEP) + 1
+"""The closures `sees_grip` compares: SETTLE_TIME of control steps and the one before them."""
 
 
 def smoothstep(s: float) -> float:
