@@ -41,7 +41,9 @@ def experiment_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("experiment", help="a figure of the paper, or leave-one-subject-out, over seeds (resumable)")
     p.add_argument("name", choices=list(EXPERIMENT_NAMES),
                    help="fig4a: RL vs RL+IL; fig4b: beta; fig4c: observation sets; human-loso: on recorded reaches, "
-                   "train on all subjects but one and test on that one, for each subject (preset human)")  # fmt: skip
+                   "train on all subjects but one and test on that one, for each subject (preset human); "
+                   "daily-objects: the daily preset over seeds, each measured per item, on the cylinder and over "
+                   "the robustness grid")  # fmt: skip
     p.add_argument("--seeds", type=positive_int, default=5, help="seeds per setting (0, 1, ...)")
     p.add_argument("--workers", type=positive_int, default=None, help="parallel trials (default: the cores)")
     p.add_argument("--engine", default="local",
@@ -58,7 +60,8 @@ def experiment_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--checkpoint", default="final",
                    help="human-loso: the policy tested on the held-out subject, final or best (the checkpoint the "
                    "fold's tests on its training subjects chose; pair it with --set test_same_episodes=true); each "
-                   "has its own files (held_out_best.csv, loso_best.*)")  # fmt: skip
+                   "has its own files (held_out_best.csv, loso_best.*); daily-objects: the policy measured, "
+                   "into TRIAL/evaluation-final or evaluation-best")  # fmt: skip
     p.add_argument("--hand", default=None,
                    help="the hand of every trial: ours (default), authors or a hand.toml (docs/hands.md); "
                    "a hand's scripted expert is the one its hand.toml declares")  # fmt: skip
@@ -114,10 +117,8 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         print(f"{setting:>10}: final return mean {r['mean']:.1f} [{r['mean_ci'][0]:.1f}, {r['mean_ci'][1]:.1f}], "
               f"IQM {r['iqm']:.1f}; episodes to 95 % success: {st['episodes_to_95']['reached']}/{st['seeds']} "
               f"seeds, median {st['episodes_to_95']['median']}")  # fmt: skip
-    if report.held_out:
-        mean = report.held_out["mean_over_subjects"]
-        print("held-out subjects, mean success: " + ", ".join(f"{k.replace('_', ' ')} {100 * v:.1f} %"
-                                                             for k, v in mean.items()))  # fmt: skip
+    if report.headline:
+        print(report.headline)
     print(f"results: {', '.join(map(str, report.files))}")
     for r in report.failed:
         print(f"trial {r['trial']} failed: {r['error']}", file=sys.stderr)

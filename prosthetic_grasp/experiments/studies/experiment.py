@@ -1,7 +1,7 @@
 """One experiment end to end (`prosthetic-grasp experiment`): check the request, let the study plan and prepare
 its trials, run the unfinished ones on an engine, and write the sweep's table, summary and figure and the study's
 own report from the trials finished so far. The experiments are the registered studies (`STUDIES`, each a
-study.Study): the paper's figures and the leave-one-subject-out study on recorded reaches."""
+study.Study): the paper's figures, the leave-one-subject-out study on recorded reaches and the daily objects."""
 
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ from tqdm import tqdm
 
 from prosthetic_grasp.experiments.atomic_files import atomic_write_text
 from prosthetic_grasp.experiments.studies import sweeps
+from prosthetic_grasp.experiments.studies.daily_objects import DailyObjects
 from prosthetic_grasp.experiments.studies.human_loso import LeaveOneSubjectOut
 from prosthetic_grasp.experiments.studies.process_pool import check_workers, default_workers
 from prosthetic_grasp.experiments.studies.study import FIGURES, Plan, Study
@@ -23,7 +24,7 @@ from prosthetic_grasp.experiments.studies.sweep_statistics import figure_png, ma
 from prosthetic_grasp.experiments.training.config import ConfigError
 
 ENGINES: tuple[str, ...] = ("local", "ray")
-_REGISTERED: tuple[Study, ...] = (*FIGURES, LeaveOneSubjectOut())
+_REGISTERED: tuple[Study, ...] = (*FIGURES, LeaveOneSubjectOut(), DailyObjects())
 STUDIES: dict[str, Study] = {study.name: study for study in _REGISTERED}
 """The experiments `prosthetic-grasp experiment NAME` runs, by name."""
 
@@ -46,6 +47,7 @@ class ExperimentReport:
     summary: dict[str, Any] = field(default_factory=dict)
     files: list[Path] = field(default_factory=list)
     held_out: dict[str, Any] = field(default_factory=dict)  # the study's summary (human-loso: loso_summary)
+    headline: str = ""  # the study's one line for the command to print
     oracle_from: dict[str, Path] = field(default_factory=dict)  # tables the study took (human-loso: oracle ones)
 
 
@@ -169,6 +171,7 @@ def run_experiment(
     _write_results(report, name, trials, after)
     own = study.report(out, plan)
     report.held_out = own.summary
+    report.headline = own.headline
     report.files += own.files
     return report
 

@@ -370,4 +370,7 @@ class LeaveOneSubjectOut:
     def report(self, out: Path, plan: Plan) -> StudyReport:
         assert isinstance(plan.after, HeldOutTest)
         summary = loso_summary(out, plan.trials, plan.base, plan.after)
-        return StudyReport(summary=summary, files=write_report(out, summary))
+        mean = summary["mean_over_subjects"]
+        line = "held-out subjects, mean success: " + ", ".join(f"{k.replace('_', ' ')} {100 * v:.1f} %"
+                                                               for k, v in mean.items())  # fmt: skip
+        return StudyReport(summary=summary, files=write_report(out, summary), headline=line if mean else "")

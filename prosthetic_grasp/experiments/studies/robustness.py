@@ -251,6 +251,7 @@ def run_robustness(
     families: str | None = None,
     workers: int = 1,
     policy_key: str = "policy",
+    progress: bool = True,
 ) -> list[dict[str, Any]]:
     """`evaluate --robustness`: the grid for a run's `policy` and the expert, written to RUN_DIR/robustness.json
     and robustness.png. `families` is comma-separated (None: all that apply to the transport). Finished cells
@@ -262,7 +263,7 @@ def run_robustness(
     policies: dict[str, Callable[[int], Policy]] = {"trained": SamePolicy(policy),
                                                     "expert": expert_policy(options.hand)}
     cells_dir = run_dir / "robustness_cells" / policy_key
-    rows = robustness_grid(options, policies, episodes, seed, chosen, workers=workers, cells_dir=cells_dir)
+    rows = robustness_grid(options, policies, episodes, seed, chosen, progress, workers, cells_dir)
     atomic_write_text(run_dir / "robustness.json", json.dumps(rows, indent=1))
     robustness_png(rows, run_dir / "robustness.png", title=f"{run_dir.name}: success under perturbations")
     return rows
@@ -276,6 +277,7 @@ def run_per_object(
     seed: int = 50_000_000,
     workers: int = 1,
     policy_key: str = "policy",
+    progress: bool = True,
 ) -> list[dict[str, Any]]:
     """`evaluate --per-object`: the run's `policy`, the paper's expert and the expert `"object"` on each item of
     `options.objects` (and, for a residual policy, the expert it corrects, as "NAME expert"), the same `episodes`
@@ -284,7 +286,7 @@ def run_per_object(
     baselines: dict[str, Callable[[int], Policy]] = {"expert": expert_policy(options.hand),
                                                      "object expert": partial(make_expert, "object")}
     rows = _measure_run(run_dir / "object_cells" / policy_key, policy, options, object_cells(options), baselines,
-                        episodes, seed, workers)  # fmt: skip
+                        episodes, seed, workers, progress)  # fmt: skip
     atomic_write_text(run_dir / "objects.json", json.dumps(rows, indent=1))
     return rows
 
@@ -298,6 +300,7 @@ def _measure_run(
     episodes: int,
     seed: int,
     workers: int,
+    progress: bool = True,
 ) -> list[dict[str, Any]]:
     """`measure_cells` for a run's `policy` ("trained") beside `baselines` and, for a residual policy, the expert
     it corrects ("NAME expert"), after a check that `options` build (before any episode)."""
@@ -306,7 +309,7 @@ def _measure_run(
     base = getattr(policy, "config", {}).get("expert", "paper") if getattr(policy, "residual", False) else None
     if base is not None and f"{base} expert" not in policies:
         policies[f"{base} expert"] = partial(make_expert, base, hand=load_hand(options.hand))
-    return measure_cells(options, cells, policies, episodes, seed, workers=workers, cells_dir=cells_dir)
+    return measure_cells(options, cells, policies, episodes, seed, progress, workers, cells_dir)
 
 
 def run_per_subject(

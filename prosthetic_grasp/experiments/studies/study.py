@@ -1,7 +1,8 @@
 """What an experiment is to the `prosthetic-grasp experiment` command: its trials, what runs after each is trained,
 what it prepares before any trial and what it adds to the report. The sweep (sweeps.py) runs whatever plan a study
-gives it; the registered studies are experiment.STUDIES: the paper's figures (`FigureSweep`) and leaving one
-subject out (human_loso.LeaveOneSubjectOut). A new study is one class with these three methods, registered there.
+gives it; the registered studies are experiment.STUDIES: the paper's figures (`FigureSweep`), leaving one subject
+out (human_loso.LeaveOneSubjectOut) and the daily-object generalist over seeds (daily_objects.DailyObjects). A new
+study is one class with these three methods, registered there.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ class StudyReport:
     summary: dict[str, Any] = field(default_factory=dict)
     files: list[Path] = field(default_factory=list)
     taken_from: dict[str, Path] = field(default_factory=dict)
+    headline: str = ""  # one line the command prints (human-loso: the mean success over held-out subjects)
 
 
 class Study(Protocol):
