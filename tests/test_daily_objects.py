@@ -2,6 +2,8 @@
 and over the grid after training, the report, resuming from the measurements, bad input."""
 
 import json
+import shutil
+from pathlib import Path
 
 import pytest
 
@@ -34,7 +36,8 @@ def test_each_seed_is_measured_after_training_and_reported_per_item(small, tmp_p
         assert items == {"paper_cylinder", "plum"}
         assert json.loads((measured / "cylinder.json").read_text())["episodes"] == 3
         grid = json.loads((measured / "robustness.json").read_text())
-        assert {r["family"] for r in grid} == {"nominal", "object_mass"} and {r["policy"] for r in grid} == {"trained", "expert"}
+        assert {r["family"] for r in grid} == {"nominal", "object_mass"}
+        assert {r["policy"] for r in grid} == {"trained", "expert"}
     summary = json.loads((out / "daily.json").read_text())
     assert summary["seeds_evaluated"] == [0, 1] and set(summary["items"]) == {"paper_cylinder", "plum"}
     for entry in summary["items"].values():  # the pooled interval holds both seeds' episodes
@@ -65,3 +68,20 @@ def test_best_checkpoint_has_its_own_files_and_bad_checkpoint_is_refused(small, 
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "unknown checkpoint 'latest'" in err[0] and "final or best" in err[0]
     assert not (tmp_path / "x").exists()
+
+
+DOCS_DATA = Path(__file__).resolve().parent.parent / "docs" / "data"
+
+
+@pytest.mark.parametrize("folder", sorted(p.parent.name for p in DOCS_DATA.glob("daily-*/sweep.json")))
+def test_each_daily_folder_of_the_docs_is_this_experiments_report(folder, tmp_path):
+    """docs/data/daily-* hold what `experiment daily-objects` writes: its report, rebuilt from the trials' files
+    by --report-only, is the committed one."""
+    out = tmp_path / folder
+    shutil.copytree(DOCS_DATA / folder, out)
+    (out / "daily_best.md").unlink()
+    spec = json.loads((out / "sweep.json").read_text())
+    assert spec["experiment"] == NAME
+    experiment.run_experiment(NAME, spec["seeds"], base=spec["base"], out=out, report_only=True, progress=False,
+                              checkpoint="best")  # fmt: skip
+    assert (out / "daily_best.md").read_text() == (DOCS_DATA / folder / "daily_best.md").read_text()

@@ -117,7 +117,7 @@ def test_loso_on_a_lab_directory_reports_per_subject_and_resumes(lab, tmp_path, 
     assert "took the oracle tables of subject(s) 01, 02 from" in printed and "reused 2 finished trial(s)" in printed
     for subject in ("01", "02"):
         assert (again / "oracle" / f"{subject}.csv").read_text() == (out / "oracle" / f"{subject}.csv").read_text()
-    # A study rebuilt from its small files (scripts/sync_loso_docs.sh keeps no policies) is finished as it was.
+    # A study rebuilt from its small files (scripts/sync_study_docs.sh keeps no policies) is finished as it was.
     report = (out / "loso.json").read_text()
     for trial in (out / "trials").iterdir():
         for kept in trial.iterdir():

@@ -7,7 +7,13 @@
     python scripts/analyses/daily_table.py --grid generalist=docs/data/daily/daily-seed0-robustness.json,...
 
 Each JSON is a run's RUN_DIR/objects.json (`prosthetic-grasp evaluate RUN --per-object`; the same seeds for every
-run). Columns: the oracle of the expert family (from the `solvable --objects` table: the seeds the object expert
+run); a directory in place of the files is a `daily-objects` experiment (docs/data/daily-*), whose seeds' files
+are TRIAL/evaluation-best/objects.json (robustness.json with --grid):
+
+    python scripts/analyses/daily_table.py docs/data/objects/solvable_objects.csv cp=docs/data/daily-cp \\
+        size=docs/data/daily-size
+
+Columns: the oracle of the expert family (from the `solvable --objects` table: the seeds the object expert
 was chosen on), the paper's expert, the object expert and the reach expert (from the first file that measured
 each: they are the same in every file; a residual policy's file has its base expert),
 then each group's median over its seeds, each seed's rate, and the 95 % Wilson interval of its pooled episodes
@@ -22,11 +28,19 @@ from __future__ import annotations
 import json
 import statistics
 import sys
+from pathlib import Path
 
 import numpy as np
 
 from prosthetic_grasp.experiments.studies.solvability import member_success, read_table
 from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
+
+
+def files_of(group: str, name: str) -> list[str]:
+    """The comma-separated files of a group, or each seed's `name` in a daily-objects experiment directory."""
+    if Path(group).is_dir():
+        return [str(p) for p in sorted(Path(group).glob(f"trials/*/evaluation-best/{name}"))]
+    return group.split(",")
 
 
 def rates(path: str, policy: str) -> dict[str, tuple[int, int]]:
@@ -41,7 +55,7 @@ def main(oracle_csv: str, groups: list[str]) -> int:
     matrix = member_success(table)
     oracle = {item: float(matrix[np.array([r["object"] == item for r in table])].max(1).mean())
               for item in dict.fromkeys(r["object"] for r in table)}  # fmt: skip
-    named = {label: files.split(",") for label, files in (g.split("=", 1) for g in groups)}
+    named = {label: files_of(files, "objects.json") for label, files in (g.split("=", 1) for g in groups)}
     files = [f for group in named.values() for f in group]
     scripted = {}  # each scripted policy from the first file that measured it (the same seeds in every file)
     for policy in ("expert", "object expert", "reach expert"):
@@ -81,10 +95,10 @@ def grid(groups: list[str]) -> int:
     runs: dict[str, list[dict[tuple[str, int, str], float]]] = {}
     for label, files in (g.split("=", 1) for g in groups):
         runs[label] = []
-        for path in files.split(","):
+        for path in files_of(files, "robustness.json"):
             with open(path) as f:
                 runs[label].append({(r["family"], r["level"], r["policy"]): r["success_rate"] for r in json.load(f)})
-    with open(groups[0].split("=", 1)[1].split(",")[0]) as f:
+    with open(files_of(groups[0].split("=", 1)[1], "robustness.json")[0]) as f:
         cells = [(r["family"], r["level"], r["label"]) for r in json.load(f) if r["policy"] == "expert"]
     first = next(iter(runs.values()))[0]
     header = ["family", "level", "paper's expert"] + [f"{g} (median; seeds)" for g in runs]

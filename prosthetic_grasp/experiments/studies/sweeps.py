@@ -89,7 +89,7 @@ class AfterTraining(Protocol):
 def is_finished(out: Path, trial: Trial, after: AfterTraining | None = None) -> bool:
     """Trained and, where the study does something after training, done with that too. Where it does, that step's
     files are the proof: a trial tested before its policy was cleaned away, or a study rebuilt from the small files
-    scripts/sync_loso_docs.sh keeps, is finished without its policy (the report reads only the tests)."""
+    scripts/sync_study_docs.sh keeps, is finished without its policy (the report reads only the tests)."""
     if after is not None:
         return after.is_done(out, trial)
     return is_trained(out, trial)
