@@ -17,7 +17,7 @@ from functools import cache
 import mujoco
 import numpy as np
 
-from prosthetic_grasp.env.hands import HandSpec, build_model, load_hand
+from prosthetic_grasp.env.hands import HandSpec, build_model, finger_actuators, load_hand
 
 MEASURED_FRACTION: float = 0.4
 """The speed is measured over the first 40 % of each digit's stroke, from rest: further on, a hand's own digits
@@ -76,8 +76,7 @@ def simulated_closing_time(hand: str, closing_time: float | None) -> float:
     for h in spec.held:
         data.qpos[model.jnt_qposadr[model.joint(h.joint).id]] = h.value
         data.ctrl[model.actuator(h.actuator).id] = h.value
-    first = model.actuator(spec.actuators[0]).id
-    data.ctrl[first : first + spec.n_fingers] = speed
+    data.ctrl[finger_actuators(model, spec)] = speed
     mujoco.mj_forward(model, data)
     opened, stroke = np.array(spec.open), np.array(spec.closed) - np.array(spec.open)
     limit = 3.0 * (closing_time or spec.full_stroke_time)

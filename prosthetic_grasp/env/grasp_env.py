@@ -179,7 +179,9 @@ class ProstheticGraspEnv(gym.Env):
         self._catalogue: tuple[CatalogueItem, ...] = options.object_draw()  # (repeated by weight)
         self.scene = Scene(options, self.hand, any(i.shape == "mug" for i in self._catalogue), self._touch_sites)
         cameras = [self.model.camera(i).name for i in range(self.model.ncam)]
-        if camera not in cameras:
+        if camera == "palm" and camera not in cameras and self.hand.camera:
+            self.camera = self.hand.camera  # the hand's palm camera, whatever its model names it
+        elif camera not in cameras:
             raise ValueError(f"unknown camera {camera!r}; the scene has {', '.join(cameras)}")
         self._renderer: mujoco.Renderer | None = None
 

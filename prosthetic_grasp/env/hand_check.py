@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from typing import Any
 
+import mujoco
 import numpy as np
 
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
-from prosthetic_grasp.env.hands import HandError, load_hand
+from prosthetic_grasp.env.hand_lint import compiled_warnings, model_warnings
+from prosthetic_grasp.env.hands import HandError, HandSpec, load_hand
+from prosthetic_grasp.env.mjcf_files import resolve_files
 from prosthetic_grasp.env.observations import OBS_SETS, obs_set_size, sensed_size
 
 RESETS: int = 20  # start poses checked for contact with the table and the object
@@ -49,13 +53,14 @@ def hand_report(hand: str, resets: int = RESETS) -> dict[str, Any]:
         "joints": [{"name": j, "range_rad": [round(float(v), 4) for v in m.joint(j).range]} for j in spec.joints],
         "fingers": [
             {"finger": f, "joint": j, "actuator": a, "open_rad": o, "closed_rad": c, "closing_ctrl": round(float(u), 4),
-             "force_range": [round(float(v), 3) for v in m.actuator(a).forcerange]}
+             "force_range": _force(m, a)}
             for f, j, a, o, c, u in zip(
                 spec.fingers, spec.proximal_joints, spec.actuators, spec.open, spec.closed, ctrl, strict=True
             )
         ],  # fmt: skip
         "couplings": len(env.scene.couplings),
-        "held": [{"joint": h.joint, "actuator": h.actuator, "value_rad": h.value} for h in spec.held],
+        "held": [{"joint": h.joint, "actuator": h.actuator, "value_rad": h.value, **_gains(m, h.actuator),
+                  "force_range": _force(m, h.actuator)} for h in spec.held],  # fmt: skip
         "palm_site": spec.palm_site,
         "palm_site_offset_m": [round(float(v), 4) for v in palm],
         "camera": spec.camera or None,
@@ -69,9 +74,32 @@ def hand_report(hand: str, resets: int = RESETS) -> dict[str, Any]:
         "closest_to_object_m": round(worst["object"], 4) if np.isfinite(worst["object"]) else None,
         "self_contacts_at_reset": self_contacts,
         "closure_at_reset": round(closure_at_reset, 4),
+        "warnings": hand_warnings(spec, m),
     }
     env.close()
     return report
+
+
+def hand_warnings(spec: HandSpec, model: mujoco.MjModel) -> list[str]:
+    """What `hand check` warns about (env/hand_lint.py): the hand file read again, and the compiled scene."""
+    root = ET.parse(spec.model_file).getroot()
+    resolve_files(root, spec.model_file.parent)
+    declared = {*spec.joints, *(h.joint for h in spec.held)}
+    return model_warnings(root, spec.model_file) + compiled_warnings(model, spec.root_body, declared)
+
+
+def _force(model: mujoco.MjModel, actuator: str) -> list[float] | str:
+    """An actuator's force range (N or N m), or "unlimited" where MuJoCo does not limit it."""
+    act = model.actuator(actuator)
+    if not bool(model.actuator_forcelimited[act.id]):
+        return "unlimited"
+    return [round(float(v), 3) for v in act.forcerange]
+
+
+def _gains(model: mujoco.MjModel, actuator: str) -> dict[str, float]:
+    """A position servo's gains as MuJoCo compiled them: kp = gain, kv = -(bias on velocity)."""
+    act = model.actuator(actuator)
+    return {"kp": round(float(act.gainprm[0]), 4), "kv": round(float(-act.biasprm[2]), 4) + 0.0}
 
 
 def format_report(report: dict[str, Any]) -> str:
@@ -82,7 +110,8 @@ def format_report(report: dict[str, Any]) -> str:
         lines.append(f"  {f['finger']:<7} {f['joint']} open {f['open_rad']:g} closed {f['closed_rad']:g} rad, "
                      f"servo {f['actuator']} ctrl {f['closing_ctrl']:g} at full close, "
                      f"force {f['force_range']}")  # fmt: skip
-    held = ", ".join(f"{h['joint']} at {h['value_rad']:g} rad" for h in report["held"]) or "none"
+    held = ", ".join(f"{h['joint']} at {h['value_rad']:g} rad (servo {h['actuator']}: kp {h['kp']:g}, "
+                     f"kv {h['kv']:g}, force {h['force_range']})" for h in report["held"]) or "none"  # fmt: skip
     sizes = ", ".join(f"{k} {v}" for k, v in report["observation_sizes"].items())
     lines += [
         f"  couplings {report['couplings']}, held: {held}",
@@ -96,6 +125,7 @@ def format_report(report: dict[str, Any]) -> str:
         f"{report['closest_to_object_m']} m (None: no contact within margins), "
         f"self contacts {report['self_contacts_at_reset']}",
         f"  closure at reset {report['closure_at_reset']}",
-        "ok",
+        *(f"warning: {w}" for w in report["warnings"]),
+        "ok" if not report["warnings"] else f"ok, with {len(report['warnings'])} warning(s)",
     ]  # fmt: skip
     return "\n".join(lines)

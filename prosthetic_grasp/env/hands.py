@@ -6,8 +6,8 @@ puts the hand into the scene (`assets/scene.xml`: table, object, the human's moc
 carries the hand). The built-in hands live in `assets/hands/<name>/`; `hand="PATH"` takes any declaration.
 
 The root body's frame is the hand frame every part of the task assumes: origin at the palm centre, +x the
-palm normal (towards the object), +y towards the thumb's side, +z up. The recipe for a new hand is in
-docs/hands.md; `prosthetic-grasp hand check PATH` validates one.
+direction of the approach (towards the object; ours approaches along its palm normal), +z up. The recipe for a
+new hand is in docs/hands.md; `prosthetic-grasp hand check PATH` validates one.
 """
 
 from __future__ import annotations
@@ -24,6 +24,9 @@ from typing import Any
 import mujoco
 import numpy as np
 import tomllib
+
+from prosthetic_grasp.env.hand_lint import compiled_errors, model_errors
+from prosthetic_grasp.env.mjcf_files import resolve_files
 
 ASSETS: Path = Path(str(resources.files("prosthetic_grasp.env") / "assets"))
 SCENE_XML: Path = ASSETS / "scene.xml"
@@ -64,12 +67,12 @@ class HandSpec:
         fingers: the digits, in the order of per-finger actions and of `actuators`.
         joints: every hinge of the hand, in observation order.
         proximal_joints: the joint each finger's servo drives; closure h is read from them.
-        actuators: one velocity servo per finger, consecutive in the model.
+        actuators: one velocity servo per finger (in any order in the model: they are found by name).
         open, closed: each proximal joint's angle fully open and fully closed (rad).
         full_stroke_time: a digit goes open -> closed in this time at full command (s).
         initial_closure: closure at reset.
         grasp_offset: the object's axis relative to the palm centre at the end of the approach, (forward along
-            the palm normal, lateral along hand +y) (m).
+            the approach, hand +x; lateral along hand +y) (m).
         held: joints held still by a position servo.
         touch_sites: sites whose volumes are pressure sensors (fingertips, palm), in the order of the touch
             readings (env/touch.py); () when the hand has none.
@@ -243,13 +246,13 @@ def compose_scene(spec: HandSpec) -> str:
     compiler = hand.find("compiler")
     if compiler is not None and compiler.get("angle", "radian") != "radian":
         raise HandError(f"hand model {spec.model_file}: write angles in radians (compiler angle='radian')")
-    base = spec.model_file.parent
-    meshdir = base / (compiler.get("meshdir", "") if compiler is not None else "")
-    texturedir = base / (compiler.get("texturedir", "") if compiler is not None else "")
-    for element in hand.iter():
-        if element.tag in ("mesh", "texture", "hfield", "skin") and element.get("file"):
-            folder = meshdir if element.tag in ("mesh", "skin") else texturedir
-            element.set("file", str((folder / element.get("file", "")).resolve()))
+    try:
+        resolve_files(hand, spec.model_file.parent)
+    except ValueError as exc:
+        raise HandError(f"hand model {spec.model_file}: {exc}") from None
+    errors = model_errors(hand, spec.model_file)
+    if errors:
+        raise HandError(errors[0])
     for section in MERGED_SECTIONS:
         part = hand.find(section)
         if part is None:
@@ -327,14 +330,13 @@ def check_model(spec: HandSpec, model: mujoco.MjModel) -> None:
         if lo == hi or not (low - 1e-9 <= min(lo, hi) and max(lo, hi) <= high + 1e-9):
             raise HandError(f"{where}: joint {name!r} open {lo:g} / closed {hi:g} must differ and lie in its range "
                             f"[{low:g}, {high:g}] rad")  # fmt: skip
-    ids = []
     for name, joint in zip(spec.actuators, spec.proximal_joints):
         act = lookup("actuator", name)
         if int(act.trntype[0]) != int(mujoco.mjtTrn.mjTRN_JOINT) or act.trnid[0] != model.joint(joint).id:
             raise HandError(f"{where}: actuator {name!r} must drive joint {joint!r}")
-        ids.append(act.id)
-    if ids != list(range(ids[0], ids[0] + len(ids))):
-        raise HandError(f"{where}: the finger actuators must be consecutive in the model, in finger order")
+    errors = compiled_errors(model, spec.actuators, spec.model_file)
+    if errors:
+        raise HandError(errors[0])
     for held in spec.held:
         joint, act = lookup("joint", held.joint), lookup("actuator", held.actuator)
         if act.trnid[0] != joint.id:
@@ -345,27 +347,44 @@ def check_model(spec: HandSpec, model: mujoco.MjModel) -> None:
     joint_couplings(model, spec)
 
 
+def finger_actuators(model: mujoco.MjModel, spec: HandSpec) -> slice | np.ndarray:
+    """The finger servos' indices in finger order: a slice where the model has them consecutive in that order
+    (the built-in hands), else their indices by name."""
+    ids = [model.actuator(name).id for name in spec.actuators]
+    if ids == list(range(ids[0], ids[0] + len(ids))):
+        return slice(ids[0], ids[0] + len(ids))
+    return np.array(ids, dtype=np.intp)
+
+
 Coupling = tuple[int, int, np.ndarray, bool]
 """(target qpos address, source qpos address, MuJoCo's polycoef c0..c4, inverse): see `joint_couplings`."""
 
 
 def joint_couplings(model: mujoco.MjModel, spec: HandSpec) -> list[Coupling]:
-    """Each joint equality that ties a joint to a finger's driven joint: q1 = c0 + c1 q2 + ... + c4 q2^4 sets
-    joint1 from a driven joint2; a driven joint1 is solved for joint2 (inverse), which needs a linear
-    polynomial, or HandError."""
-    driven = {model.joint(name).id for name in spec.proximal_joints}
-    couplings = []
-    for e in range(model.neq):
-        if int(model.eq_type[e]) != int(mujoco.mjtEq.mjEQ_JOINT) or model.eq_obj2id[e] < 0:
-            continue
-        j1, j2 = int(model.eq_obj1id[e]), int(model.eq_obj2id[e])
-        poly = model.eq_data[e, :5].copy()
-        if j2 in driven and j1 not in driven:
-            couplings.append((int(model.jnt_qposadr[j1]), int(model.jnt_qposadr[j2]), poly, False))
-        elif j1 in driven and j2 not in driven:
+    """Each joint equality that ties a joint to a finger's driven joint, or to a joint so tied (a dip tied to a
+    pip tied to the driven joint), in the order they can be set: q1 = c0 + c1 q2 + ... + c4 q2^4 sets joint1
+    from a known joint2; a known joint1 is solved for joint2 (inverse), which needs a linear polynomial, or
+    HandError."""
+    known = {model.joint(name).id for name in spec.proximal_joints}
+    ties = [e for e in range(model.neq) if int(model.eq_type[e]) == int(mujoco.mjtEq.mjEQ_JOINT)
+            and model.eq_obj2id[e] >= 0]  # fmt: skip
+    couplings: list[Coupling] = []
+    while ties:  # each pass sets the joints tied to those already known
+        ready = [e for e in ties if (int(model.eq_obj1id[e]) in known) != (int(model.eq_obj2id[e]) in known)]
+        if not ready:
+            break
+        for e in ready:
+            j1, j2 = int(model.eq_obj1id[e]), int(model.eq_obj2id[e])
+            poly = model.eq_data[e, :5].copy()
+            if j2 in known:
+                couplings.append((int(model.jnt_qposadr[j1]), int(model.jnt_qposadr[j2]), poly, False))
+                known.add(j1)
+                continue
             if poly[1] == 0 or np.any(poly[2:] != 0):
                 name = model.equality(e).name
                 raise HandError(f"hand model {spec.model_file}: coupling {name!r} ties a driven joint1 to its "
                                 "joint2, so it must be linear (polycoef c0 c1 0 0 0, c1 != 0)")  # fmt: skip
             couplings.append((int(model.jnt_qposadr[j2]), int(model.jnt_qposadr[j1]), poly, True))
+            known.add(j2)
+        ties = [e for e in ties if e not in ready]
     return couplings

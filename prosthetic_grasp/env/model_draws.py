@@ -107,7 +107,7 @@ def _restore_object(model: mujoco.MjModel, geom: int, body: int, d: ObjectDefaul
     model.geom_priority[geom] = 0
 
 
-def apply_actuator_strength(model: mujoco.MjModel, actuators: slice, gain: np.ndarray, force: np.ndarray,
+def apply_actuator_strength(model: mujoco.MjModel, actuators: slice | np.ndarray, gain: np.ndarray, force: np.ndarray,
                             factor: float | None) -> None:  # fmt: skip
     """Scale the finger velocity servos' gain kv and torque limit by `factor` (None: the scene's)."""
     f = 1.0 if factor is None else factor

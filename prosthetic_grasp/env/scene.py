@@ -13,7 +13,14 @@ import numpy as np
 from prosthetic_grasp.env import scene_constants as sc
 from prosthetic_grasp.env.carry import CompliantCarry, add_arm
 from prosthetic_grasp.env.finger_speed import closing_ctrl, retime_fingers
-from prosthetic_grasp.env.hands import CARRY_WELD, HandSpec, build_model, joint_couplings, load_hand
+from prosthetic_grasp.env.hands import (
+    CARRY_WELD,
+    HandSpec,
+    build_model,
+    finger_actuators,
+    joint_couplings,
+    load_hand,
+)
 from prosthetic_grasp.env.model_draws import (
     PlacedObject,
     apply_actuator_strength,
@@ -86,8 +93,7 @@ class Scene:
         self.proximal_open = np.array(hand.open)
         self.inv_proximal_span = 1.0 / (np.array(hand.closed) - self.proximal_open)
         self.closing_speed = closing_ctrl(m, hand, self.options.closing_time)
-        first = m.actuator(hand.actuators[0]).id
-        self.act_slice = slice(first, first + hand.n_fingers)
+        self.act_slice = finger_actuators(m, hand)
         self.mocap_id = int(m.body_mocapid[m.body(sc.HAND_MOCAP_BODY).id])
         self.palm_site = m.site(hand.palm_site).id
         self.object_geom = m.geom(sc.OBJECT_GEOM).id
