@@ -95,7 +95,7 @@ def test_expert_starts_hand_over_before_the_grasp_and_fill_the_expert_buffer(tmp
     t = Trainer(make_config(seed=2, **SMALL, expert_starts=1.0), tmp_path / "run")
     lead = t.agent_stream.expert_lead
     assert t.expert.critical_distance <= lead <= 1.0
-    t._collect(agent=True)
+    t.collector.collect(agent=True)
     # The expert led (into D') until the hand came within the drawn distance; then the agent took one step.
     led = t.expert_buffer.size
     assert led >= 1 and t.rollout_buffer.size == 1 and t.agent_stream.env._steps == led + 1
@@ -103,7 +103,7 @@ def test_expert_starts_hand_over_before_the_grasp_and_fill_the_expert_buffer(tmp
     assert t.agent_stream.expert_lead == 0.0
     # Without the option no episode is led.
     plain = Trainer(make_config(seed=2, **SMALL), tmp_path / "plain")
-    plain._collect(agent=True)
+    plain.collector.collect(agent=True)
     assert plain.expert_buffer.size == 0 and plain.rollout_buffer.size == 1
 
 
@@ -111,14 +111,14 @@ def test_fast_options_resume_bit_for_bit(tmp_path, monkeypatch):
     full = Trainer(make_config(seed=1, **SMALL, **FAST), tmp_path / "full")
     full.run(progress=False)
     first = Trainer(make_config(seed=1, **SMALL, **FAST), tmp_path / "split")
-    collect = first._collect
+    collect = first.collector.collect
 
     def interrupted(*args, **kwargs):
         if first.frames == 250:
             raise KeyboardInterrupt
         collect(*args, **kwargs)
 
-    monkeypatch.setattr(first, "_collect", interrupted)
+    monkeypatch.setattr(first.collector, "collect", interrupted)
     with pytest.raises(KeyboardInterrupt):
         first.run(progress=False)
     second = Trainer(make_config(seed=1, **SMALL, **FAST), tmp_path / "split")

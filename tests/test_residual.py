@@ -47,7 +47,7 @@ def test_residual_collection_stores_corrections_and_executes_the_expert_plus_the
         return np.array([0.3], dtype=np.float32)
 
     t.collector.act = act
-    t._collect(agent=True)
+    t.collector.collect(agent=True)
     led = t.expert_buffer.size  # the expert's lead of an expert-state start: corrections of zero in D'
     assert led >= 1 and not t.expert_buffer.action[:led].any()
     assert executed[led - 1].any()  # while leading, the expert executed its own command
@@ -56,7 +56,7 @@ def test_residual_collection_stores_corrections_and_executes_the_expert_plus_the
     np.testing.assert_allclose(executed[led], with_correction(make_expert("reach").act(seen[0]), np.array([0.3])),
                                atol=1e-6)  # fmt: skip
     before = t.expert_buffer.size
-    t._collect(agent=False)
+    t.collector.collect(agent=False)
     assert t.expert_buffer.size == before + 1 and not t.expert_buffer.action[before].any()
 
 
@@ -73,7 +73,7 @@ def test_a_demonstrator_fills_d_prime_with_the_corrections_that_make_the_expert_
 
     t.expert_stream.env.step = spy
     for _ in range(60):
-        t._collect(agent=False)
+        t.collector.collect(agent=False)
     reach, teacher = make_expert("reach"), make_expert("object")
     for i, info in enumerate(infos):
         correction = np.clip(teacher.act(info) - reach.act(info), -1, 1)

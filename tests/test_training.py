@@ -52,14 +52,14 @@ def test_resume_from_the_middle_finishes_bit_for_bit_like_the_uninterrupted_run(
     full.run(progress=False)
 
     first = Trainer(make_config(seed=1, **TINY), tmp_path / "split")
-    collect = first._collect
+    collect = first.collector.collect
 
     def interrupted(*args, **kwargs):
         if first.frames == 450:
             raise KeyboardInterrupt  # Ctrl-C between the checkpoints at 400 and 600 frames
         collect(*args, **kwargs)
 
-    monkeypatch.setattr(first, "_collect", interrupted)
+    monkeypatch.setattr(first.collector, "collect", interrupted)
     with pytest.raises(KeyboardInterrupt):
         first.run(progress=False)
     # Scramble every global RNG: resume must restore what it needs.
@@ -77,14 +77,14 @@ def test_resume_from_the_middle_finishes_bit_for_bit_like_the_uninterrupted_run(
 def _interrupted_run(run_dir, monkeypatch, at: int = 450, **changes):
     """A TINY run stopped by Ctrl-C at `at` frames (checkpoints every 200 frames before it)."""
     t = Trainer(make_config(seed=0, **{**TINY, **changes}), run_dir)
-    collect = t._collect
+    collect = t.collector.collect
 
     def interrupted(*args, **kwargs):
         if t.frames == at:
             raise KeyboardInterrupt
         collect(*args, **kwargs)
 
-    monkeypatch.setattr(t, "_collect", interrupted)
+    monkeypatch.setattr(t.collector, "collect", interrupted)
     with pytest.raises(KeyboardInterrupt):
         t.run(progress=False)
     return t

@@ -36,7 +36,8 @@ def read_streams(data: bytes) -> Any:
 def trainer_counters(state: dict[str, Any], agent_stream: Any, expert_stream: Any) -> dict[str, Any]:
     """A checkpoint's counters with what older versions did not save filled in as they were then: checkpoints of
     before collection.py (2026-12-17) counted the episodes in their streams; before the second process, no
-    gradient steps were owed; before ties went to the higher return, and before divergence was counted, none."""
+    gradient steps were owed; before ties went to the higher return, before divergence was counted and before
+confirmations (confirm_episodes), none."""
     counters = state["counters"]
     return {
         **counters,
@@ -44,6 +45,7 @@ def trainer_counters(state: dict[str, Any], agent_stream: Any, expert_stream: An
         "expert_episodes": counters.get("expert_episodes", getattr(expert_stream, "episodes", 0)),
         "pending_updates": counters.get("pending_updates", 0),
         "best_test_return": counters.get("best_test_return", -math.inf),
+        "best_confirmed": tuple(counters.get("best_confirmed", (-1.0, -math.inf))),
         "diverged_episodes": counters.get("diverged_episodes", 0),
     }
 

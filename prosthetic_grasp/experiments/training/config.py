@@ -152,6 +152,12 @@ class TrainConfig:
         False, "every test runs the same episodes (the first test's), so the best checkpoint is chosen on one set; "
         "off: fresh episodes at each test",
     )
+    confirm_episodes: int = option(
+        0, "best_policy.pt: a test that beats the best so far is confirmed on this many more episodes (the same "
+        "ones at every confirmation) before its policy replaces the kept one, and at the end the final policy is "
+        "kept instead where it confirms at least as well; 0: the test alone chooses (the paper's way)",
+        bounds=(0, math.inf),
+    )
     checkpoint_every_epochs: int = option(10, "write a checkpoint every this many epochs", positive=True)
     keep_checkpoints: int = option(3, "how many of the newest checkpoints to keep", positive=True)
     torch_threads: int = option(
@@ -185,7 +191,8 @@ RETIRED_FIELDS: tuple[str, ...] = ("fused_update",)
 """Fields of older config.json files that no longer exist (0.3: the stacked update, now the one SAC)."""
 
 
-ADDED_FIELDS: dict[str, Any] = {"residual": False, "test_same_episodes": False, "demonstrator": ""}
+ADDED_FIELDS: dict[str, Any] = {"residual": False, "test_same_episodes": False, "demonstrator": "",
+                                "confirm_episodes": 0}  # fmt: skip
 """Fields added after configs were first saved, with the behaviour of the versions before them: a config.json
 without the field gets this value, not the preset's (a preset may have taken the field up since)."""
 

@@ -30,7 +30,7 @@ BUFFERS: tuple[str, ...] = ("rollout_buffer", "expert_buffer")
 """The trainer's replay buffers, D and D' (checkpointed as segments under these names)."""
 
 COUNTERS: tuple[str, ...] = ("frames", "tests", "wall_time", "best_test_success", "best_test_return",
-                             "diverged_episodes", "agent_episodes", "expert_episodes")  # fmt: skip
+                             "best_confirmed", "diverged_episodes", "agent_episodes", "expert_episodes")  # fmt: skip
 """The trainer's counters a checkpoint holds (and `pending_updates`, the gradient steps owed)."""
 
 

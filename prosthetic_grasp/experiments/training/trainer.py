@@ -55,7 +55,6 @@ STARTS_SEED_OFFSET = 3_000_017  # the draws of expert-state starts
 TEST_SEED_OFFSET = 2_000_003  # test episodes use fresh reaches no training episode sees
 
 
-
 def make_env(config: TrainConfig, **kwargs: Any) -> ProstheticGraspEnv:
     """The environment a run trains and tests on."""
     return ProstheticGraspEnv(config.env, **kwargs)
@@ -126,6 +125,7 @@ class Trainer:
         self.last_losses: dict[str, float] = {}
         self.best_test_success = -1.0
         self.best_test_return = -math.inf  # ties in success go to the higher return
+        self.best_confirmed: tuple[float, float] = (-1.0, -math.inf)  # the kept policy's, with confirm_episodes
         self._lock_file: IO[str] | None = None
         self.segments: dict[str, list[dict[str, Any]]] = {name: [] for name in BUFFERS}  # saved so far
         self.wall_time = 0.0
@@ -147,10 +147,6 @@ class Trainer:
     @property
     def expert_stream(self) -> Stream:
         return self.collector.expert_stream
-
-    def _collect(self, agent: bool) -> None:
-        """One step of the agent's stream (after the expert's lead of an expert-state start) or the expert's."""
-        self.collector.collect(agent)
 
     # The collector's sink (collection.Sink): what each step hands over.
     def store(
@@ -188,10 +184,10 @@ class Trainer:
             self._pipelined_iteration(self._actor)
             return
         for _ in range(c.policy_steps):
-            self._collect(agent=True)
+            self.collector.collect(agent=True)  # (after the expert's lead of an expert-state start)
             self.frames += 1
         for _ in range(self._expert_steps()):
-            self._collect(agent=False)
+            self.collector.collect(agent=False)
         if self.frames >= c.learning_starts:
             for _ in range(c.gradient_steps):
                 self._gradient_step()
@@ -258,23 +254,28 @@ class Trainer:
         """Mean return and success rate of the mean action over `test_episodes` episodes no training episode
         sees (fresh at each test, or the same at every test with `test_same_episodes`)."""
         c = self.config
+        seed = c.seed + TEST_SEED_OFFSET + (0 if c.test_same_episodes else 1000 * self.tests)
+        self.tests += 1
+        return self.score(c.test_episodes, seed)
+
+    def score(self, episodes: int, seed: int) -> tuple[float, float]:
+        """Mean return and success rate of the policy's mean action over `episodes` episodes from `seed` on (a
+        diverged episode counts as a failure with return 0)."""
 
         def mean_action(obs: np.ndarray, info: Mapping[str, Any]) -> np.ndarray:
             action = self.agent.act(self.normalizer(obs), deterministic=True)
-            return with_correction(self.expert.act(info), action) if c.residual else action
+            return with_correction(self.expert.act(info), action) if self.config.residual else action
 
-        seed = c.seed + TEST_SEED_OFFSET + (0 if c.test_same_episodes else 1000 * self.tests)
         returns, successes = [], []
-        for i in range(c.test_episodes):
+        for i in range(episodes):
             try:
                 episode = run_episode(self.test_env, mean_action, seed + i)
-            except PhysicsDivergenceError:  # a failure
+            except PhysicsDivergenceError:
                 returns.append(0.0)
                 successes.append(False)
             else:
                 returns.append(episode.episode_return)
                 successes.append(episode.success)
-        self.tests += 1
         return float(np.mean(returns)) if returns else 0.0, float(np.mean(successes)) if successes else 0.0
 
     def progress(self) -> int:

@@ -1,4 +1,11 @@
-"""best_policy.pt: the policy of the best test so far, by success and then, among equal successes, by return."""
+"""best_policy.pt: the policy of the best test so far, by success and then, among equal successes, by return.
+
+With `confirm_episodes` > 0 a test is only a candidate: a policy that beats the best test so far runs
+`confirm_episodes` more episodes (the same ones at each confirmation, none of them a test's or training's) and
+replaces the kept policy only where it does at least as well there; at the end the final policy is confirmed
+too and kept where it is at least as good, so the kept policy is never worse than the final one on those
+episodes. A small test (10 episodes) alone can keep a policy worse than the last one (issue 43).
+"""
 
 from __future__ import annotations
 
@@ -6,12 +13,34 @@ from typing import Any
 
 from prosthetic_grasp.experiments.training.records.hook import Hook, Run
 
+CONFIRM_SEED_OFFSET = 3_000_007  # confirmation episodes: their own reaches, below the tests' 2,000,003 + 1000 k
+
+
+def confirm(trainer: Run) -> tuple[float, float]:
+    """(success, return) of the policy now over the confirmation episodes."""
+    mean_return, success = trainer.score(trainer.config.confirm_episodes, trainer.config.seed + CONFIRM_SEED_OFFSET)
+    return success, mean_return
+
 
 class BestPolicy(Hook):
-    """Keeps its bests in the trainer (`best_test_success`, `best_test_return`), which checkpoints them."""
+    """Keeps its bests in the trainer (`best_test_success`, `best_test_return`, `best_confirmed`), which
+    checkpoints them."""
 
     def tested(self, trainer: Run, row: dict[str, Any]) -> None:
         score = (row["test_success"], row["test_return"])
-        if score > (trainer.best_test_success, trainer.best_test_return):
-            trainer.best_test_success, trainer.best_test_return = score
-            trainer.save_policy(trainer.run_dir / "best_policy.pt")
+        if score <= (trainer.best_test_success, trainer.best_test_return):
+            return
+        trainer.best_test_success, trainer.best_test_return = score
+        if trainer.config.confirm_episodes:
+            confirmed = confirm(trainer)
+            if confirmed < trainer.best_confirmed:
+                return  # the test was luck: the kept policy stays
+            trainer.best_confirmed = confirmed
+        trainer.save_policy(trainer.run_dir / "best_policy.pt")
+
+    def finished(self, trainer: Run) -> None:
+        if trainer.config.confirm_episodes:
+            confirmed = confirm(trainer)
+            if confirmed >= trainer.best_confirmed:
+                trainer.best_confirmed = confirmed
+                trainer.save_policy(trainer.run_dir / "best_policy.pt")

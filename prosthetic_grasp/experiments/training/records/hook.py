@@ -20,6 +20,7 @@ class Run(Protocol):
     agent_episodes: int
     best_test_success: float
     best_test_return: float
+    best_confirmed: tuple[float, float]
     agent: Any
 
     def progress(self) -> int: ...
@@ -29,6 +30,8 @@ class Run(Protocol):
     def save(self) -> Path: ...
 
     def save_policy(self, path: Path) -> None: ...
+
+    def score(self, episodes: int, seed: int) -> tuple[float, float]: ...
 
 
 class Hook:
