@@ -11,6 +11,7 @@ resumed, a finished one is only read, so the benchmark can be stopped and starte
 
     python benchmarks/learning.py --settings paper rl-only --seeds 0 1 2 --episodes 500 --workers 2
     python benchmarks/learning.py --settings fast --seeds 0 1 2 3 4 --workers 2
+    python benchmarks/learning.py --settings fast fast-confirm30 --seeds 50 51 52 53 54 55 56 57 58 59 --final-too
 """
 
 from __future__ import annotations
@@ -54,6 +55,14 @@ SETTINGS = {
     "fast-h128-process": ["--preset", "fast", "--hidden", "128", "--collector", "process"],
     "paper-process": ["--preset", "paper", "--collector", "process"],  # the paper's learner, acting one update behind
     "paper-tested-often": ["--preset", "paper", "--episodes", "200", "--test-every-epochs", "2"],
+    # Best-policy selection confirmed on 30 more episodes (issue 43): the same training as `fast`, seed for seed.
+    "fast-confirm30": ["--preset", "fast", "--confirm-episodes", "30"],
+    # The fast preset on other hands (issue 43, item 5): the authors', the three-finger test hand, ours declared
+    # twice as slow (tests/data/slow_hand: 3.14 s open to closed) and ours twice as fast (closing_time 0.785 s).
+    "fast-authors": ["--preset", "fast", "--hand", "authors"],
+    "fast-three-finger": ["--preset", "fast", "--hand", str(Path(__file__).parent.parent / "tests/data/three_finger")],
+    "fast-slow2x": ["--preset", "fast", "--hand", str(Path(__file__).parent.parent / "tests/data/slow_hand")],
+    "fast-fast2x": ["--preset", "fast", "--closing-time", "0.785"],
 }
 
 
@@ -92,8 +101,8 @@ def summarize(run_dir: Path, target_return: float = 40.0, target_success: float 
     }
 
 
-def evaluate(run_dir: Path, episodes: int) -> dict:
-    cmd = [sys.executable, "-m", "prosthetic_grasp.cli", "evaluate", str(run_dir), "--checkpoint", "best",
+def evaluate(run_dir: Path, episodes: int, checkpoint: str = "best") -> dict:
+    cmd = [sys.executable, "-m", "prosthetic_grasp.cli", "evaluate", str(run_dir), "--checkpoint", checkpoint,
            "--episodes", str(episodes), "--json"]  # fmt: skip
     out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
     return json.loads(out.strip().splitlines()[-1])
@@ -106,6 +115,7 @@ def main() -> None:
     p.add_argument("--episodes", type=int, default=None, help="budget per run (default: the preset's)")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--eval-episodes", type=int, default=100)
+    p.add_argument("--final-too", action="store_true", help="evaluate the final policy too, on the same episodes")
     p.add_argument("--out", type=Path, default=Path("runs/benchmark-learning"))
     args = p.parse_args()
     jobs = [(s, seed) for s in args.settings for seed in args.seeds]
@@ -117,6 +127,9 @@ def main() -> None:
     for (setting, seed), run_dir in zip(jobs, run_dirs):
         row = {"setting": setting, "seed": seed, **summarize(run_dir), **{
             f"eval_{k}": v for k, v in evaluate(run_dir, args.eval_episodes).items() if k != "episodes"}}  # fmt: skip
+        if args.final_too:  # the final policy on the same fresh episodes, beside the kept best
+            final = evaluate(run_dir, args.eval_episodes, "final")
+            row |= {"eval_final_success_rate": final["success_rate"], "eval_final_mean_return": final["mean_return"]}
         results.append(row)
         print(json.dumps(row))
     for setting in args.settings:
@@ -128,6 +141,15 @@ def main() -> None:
               f"(range {min(reached, default=0)}-{max(reached, default=0)}); "
               f"minutes median {np.median(mins) if mins else float('nan'):.2f} "
               f"(range {min(mins, default=0):.2f}-{max(mins, default=0):.2f})")  # fmt: skip
+        rows = [r for r in results if r["setting"] == setting]
+        if args.final_too:
+            best = [r["eval_success_rate"] for r in rows]
+            final = [r["eval_final_success_rate"] for r in rows]
+            print(f"{setting}: on {args.eval_episodes} fresh episodes, best policy median {np.median(best):.0%} "
+                  f"(>= 95 % on {sum(b >= 0.95 for b in best)}/{len(rows)}), final median {np.median(final):.0%} "
+                  f"(>= 95 % on {sum(f >= 0.95 for f in final)}/{len(rows)}); best below final on "
+                  f"{sum(b < f for b, f in zip(best, final))}; run minutes median "
+                  f"{np.median([r['minutes'] for r in rows]):.2f}")  # fmt: skip
     (args.out / f"summary-{'-'.join(args.settings)}.json").write_text(json.dumps(results, indent=1))
 
 

@@ -12,7 +12,7 @@ from prosthetic_grasp.cli import main
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.env.hands import HANDS_DIR, HandError, build_model, compose_scene, load_hand
 from prosthetic_grasp.env.options import EnvOptionError, EnvOptions
-from prosthetic_grasp.expert.scripted_expert import ScriptedExpert
+from prosthetic_grasp.expert.scripted_expert import ScriptedExpert, make_expert
 from tests.test_training import TINY_FLAGS
 
 THREE = str(Path(__file__).parent / "data" / "three_finger" / "hand.toml")
@@ -158,3 +158,17 @@ def test_an_expert_declaration_outside_what_the_expert_takes_is_one_line(tmp_pat
     with pytest.raises(HandError, match=message):
         load_hand(str(path))
     assert main(["hand", "check", str(path)]) == 2
+
+
+def test_a_hand_slower_than_the_papers_gets_eq5_retimed_and_its_expert_grasps(tmp_path):
+    ours = HANDS_DIR / "ours"
+    text = (ours / "hand.toml").read_text().replace('model = "hand.xml"', f'model = "{ours}/hand.xml"')
+    (tmp_path / "hand.toml").write_text(text.replace("full_stroke_time = 1.57", "full_stroke_time = 3.14"))
+    slow = load_hand(str(tmp_path / "hand.toml"))
+    assert slow.slowdown == 2.0 and load_hand("ours").slowdown == 1.0 and load_hand("authors").slowdown == 1.0
+    expert = make_expert("paper", hand=slow)
+    assert (expert.critical_distance, expert.gain) == (0.3, 4.0)  # twice as far out, twice the gain
+    assert make_expert("paper", hand=load_hand("ours")) == ScriptedExpert()  # the paper's hand: unchanged
+    env = ProstheticGraspEnv(hand=str(tmp_path / "hand.toml"))
+    wins = [_episode(env, 9_000 + s, expert)["is_success"] for s in range(4)]
+    assert all(wins), wins  # (the paper's values: 0 of 20)

@@ -66,6 +66,7 @@ def hand_report(hand: str, resets: int = RESETS) -> dict[str, Any]:
         "camera": spec.camera or None,
         "touch_sites": list(spec.touch_sites),
         "expert": spec.expert_parameters,
+        "slowdown": round(spec.slowdown, 4),
         "sensed_size": sensed_size(spec.n_joints, len(spec.touch_sites)),
         "observation_sizes": {s: obs_set_size(s, spec.n_joints) for s in OBS_SETS},
         "actions": {"synergy": 1, "fingers": spec.n_fingers},
@@ -119,7 +120,8 @@ def format_report(report: dict[str, Any]) -> str:
         f"  touch sites ({len(report['touch_sites'])}): "
         f"{', '.join(report['touch_sites']) or 'none (no obs_extra touch)'}; O6 sensed {report['sensed_size']}",
         "  expert: " + (", ".join(f"{k} {v:g}" for k, v in report["expert"].items()) + " (on top of eq. 5)"
-                        if report["expert"] else "the paper's eq. 5"),
+                        if report["expert"] else f"eq. 5 retimed for a hand {report['slowdown']:g}x slower than "
+                        "the paper's (d_c and K scaled)" if report["slowdown"] > 1 else "the paper's eq. 5"),
         f"  observations: {sizes}; actions: synergy 1, fingers {report['actions']['fingers']}",
         f"  {report['resets_checked']} resets: closest to the table {report['closest_to_table_m']} m, to the object "
         f"{report['closest_to_object_m']} m (None: no contact within margins), "

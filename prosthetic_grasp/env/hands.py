@@ -31,6 +31,7 @@ from prosthetic_grasp.env.mjcf_files import resolve_files
 ASSETS: Path = Path(str(resources.files("prosthetic_grasp.env") / "assets"))
 SCENE_XML: Path = ASSETS / "scene.xml"
 HANDS_DIR: Path = ASSETS / "hands"
+PAPER_STROKE_TIME: float = 1.57  # (s) the paper's hand open -> closed at full command (SPEC 1)
 BUILTIN_HANDS: tuple[str, ...] = ("ours", "authors")
 """Hands shipped with the package: `hand="ours"` (the default) and `hand="authors"` (the paper authors' model)."""
 
@@ -103,6 +104,12 @@ class HandSpec:
     def expert_parameters(self) -> dict[str, float]:
         """The `[expert]` table as keyword arguments of the scripted expert."""
         return dict(self.expert)
+
+    @property
+    def slowdown(self) -> float:
+        """How many times slower than the paper's hand this one closes (>= 1; 1 for one as fast or faster): a
+        hand that declares no `[expert]` gets eq. (5) retimed by it (expert/scripted_expert.py)."""
+        return 1.0 if self.expert else max(1.0, self.full_stroke_time / PAPER_STROKE_TIME)
 
     @property
     def n_joints(self) -> int:

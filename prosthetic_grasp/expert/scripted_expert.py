@@ -28,6 +28,7 @@ EXPERT_PRESETS: dict[str, dict[str, float]] = {
 """Named parameter sets of `ScriptedExpert` (`ScriptedExpert.preset(name)`, the training option `expert`)."""
 
 
+
 @dataclass(frozen=True)
 class ScriptedExpert:
     """Open to `h_open` while far, close towards `h_closed` once near (eq. 5).
@@ -205,10 +206,13 @@ EXPERTS: tuple[str, ...] = (*EXPERT_PRESETS, "object", "oracle")
 def make_expert(name: str, n_actions: int = 1, hand: HandSpec | None = None) -> ScriptedExpert | MemberPerEpisode:
     """The expert named `name`: a preset of `ScriptedExpert`, `"object"`, the member chosen per item, or `"oracle"`,
     the member chosen per shipped recording. `"paper"` on a `hand` whose declaration has an `[expert]` table is
-    eq. (5) with that table's values (the authors' hand: fully open while approaching); the other presets are
+    eq. (5) with that table's values (the authors' hand: fully open while approaching), and on a hand that declares
+    none but is slower than the paper's, eq. (5) retimed for it (`slower_hand_parameters`); the other presets are
     the same on every hand."""
     if name == "paper" and hand is not None and hand.expert:
         return ScriptedExpert(**hand.expert_parameters, n_actions=n_actions)
+    if name == "paper" and hand is not None and hand.slowdown > 1.0:
+        return ScriptedExpert(**slower_hand_parameters(hand.slowdown), n_actions=n_actions)
     if name == "object":
         return ObjectExpert(n_actions=n_actions)
     if name == "oracle":
@@ -216,6 +220,14 @@ def make_expert(name: str, n_actions: int = 1, hand: HandSpec | None = None) -> 
     if name not in EXPERT_PRESETS:
         raise ValueError(f"unknown expert {name!r}; choose one of {', '.join(EXPERTS)}")
     return ScriptedExpert.preset(name, n_actions=n_actions)
+
+
+def slower_hand_parameters(slowdown: float) -> dict[str, float]:
+    """Eq. (5) for a hand `slowdown` times slower than the paper's (HandSpec.slowdown): it starts closing that many
+    times as far out (d_c, at most 1) and commands that many times the gain (the same closing speed for a closure
+    error). A hand twice as slow: d_c 0.3, K 4 (0 of 20 episodes with the paper's values, 20 of 20 so)."""
+    paper = ScriptedExpert()
+    return {"critical_distance": min(1.0, paper.critical_distance * slowdown), "gain": paper.gain * slowdown}
 
 
 def with_correction(command: np.ndarray, correction: np.ndarray) -> np.ndarray:
