@@ -18,7 +18,7 @@ class FakeRun(SimpleNamespace):
 
     def score(self, episodes, seed):
         self.scored.append((episodes, seed))
-        return 40.0, self.true_success[self.policy]
+        return self.returns.get(self.policy, 40.0), self.true_success[self.policy]
 
     def save_policy(self, path):
         self.saved.append(self.policy)
@@ -27,7 +27,7 @@ class FakeRun(SimpleNamespace):
 def fake_run(confirm_episodes, true_success):
     return FakeRun(config=make_config(confirm_episodes=confirm_episodes, seed=3), run_dir=Path("/nowhere"),
                    best_test_success=-1.0, best_test_return=-math.inf, best_confirmed=(-1.0, -math.inf),
-                   true_success=true_success, policy=None, scored=[], saved=[])  # fmt: skip
+                   true_success=true_success, returns={}, policy=None, scored=[], saved=[])  # fmt: skip
 
 
 def run_tests(run, hook, rows):
@@ -75,3 +75,12 @@ def test_a_run_with_confirmation_trains_resumes_and_old_configs_read_without_it(
     assert saved["confirm_episodes"] == 2
     del saved["confirm_episodes"]  # a config.json written before the option: the behaviour of then
     assert TrainConfig.from_dict(saved).confirm_episodes == 0
+
+
+def test_a_tie_in_confirmed_success_goes_to_the_newer_policy_whatever_its_return():
+    run = fake_run(30, {"a": 1.0, "final": 1.0})
+    run.returns = {"a": 42.0, "final": 41.6}  # as fast-confirm30 seed 50: 100 fresh episodes found a at 94 %
+    run_tests(run, BestPolicy(), [("a", 1.0)])
+    run.policy = "final"
+    BestPolicy().finished(run)
+    assert run.saved == ["a", "final"]

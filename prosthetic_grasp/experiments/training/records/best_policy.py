@@ -2,9 +2,11 @@
 
 With `confirm_episodes` > 0 a test is only a candidate: a policy that beats the best test so far runs
 `confirm_episodes` more episodes (the same ones at each confirmation, none of them a test's or training's) and
-replaces the kept policy only where it does at least as well there; at the end the final policy is confirmed
-too and kept where it is at least as good, so the kept policy is never worse than the final one on those
-episodes. A small test (10 episodes) alone can keep a policy worse than the last one (issue 43).
+replaces the kept policy only where its success there is at least the kept one's; at the end the final policy
+is confirmed too and kept on the same terms, so the kept policy is never below the final one on those episodes.
+Ties in success go to the newer policy (the one trained longer): among policies that grasp all 30, the return
+picked older ones that 100 fresh episodes then found worse (docs/benchmarks.md). A small test (10 episodes)
+alone can keep a policy worse than the last one (issue 43).
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ class BestPolicy(Hook):
         trainer.best_test_success, trainer.best_test_return = score
         if trainer.config.confirm_episodes:
             confirmed = confirm(trainer)
-            if confirmed < trainer.best_confirmed:
+            if confirmed[0] < trainer.best_confirmed[0]:
                 return  # the test was luck: the kept policy stays
             trainer.best_confirmed = confirmed
         trainer.save_policy(trainer.run_dir / "best_policy.pt")
@@ -41,6 +43,6 @@ class BestPolicy(Hook):
     def finished(self, trainer: Run) -> None:
         if trainer.config.confirm_episodes:
             confirmed = confirm(trainer)
-            if confirmed >= trainer.best_confirmed:
+            if confirmed[0] >= trainer.best_confirmed[0]:
                 trainer.best_confirmed = confirmed
                 trainer.save_policy(trainer.run_dir / "best_policy.pt")
