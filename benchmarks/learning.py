@@ -63,6 +63,10 @@ SETTINGS = {
     "fast-three-finger": ["--preset", "fast", "--hand", str(Path(__file__).parent.parent / "tests/data/three_finger")],
     "fast-slow2x": ["--preset", "fast", "--hand", str(Path(__file__).parent.parent / "tests/data/slow_hand")],
     "fast-fast2x": ["--preset", "fast", "--closing-time", "0.785"],
+    # The same learner as a residual on the hand's own expert (residual=true: the policy's correction of zero is
+    # the expert), on ours and on the authors' hand.
+    "fast-residual": ["--preset", "fast", "--residual", "true"],
+    "fast-authors-residual": ["--preset", "fast", "--hand", "authors", "--residual", "true"],
 }
 
 

@@ -30,10 +30,13 @@ FAST: dict[str, Any] = dict(
     episodes=100,
     test_every_epochs=2,
     checkpoint_every_epochs=2,
+    confirm_episodes=30,
 )
 """The fast preset's learner: twin critics with LayerNorm, a learned temperature, behaviour cloning with a
-Q-filter, half the episodes started from expert states, 2 x 128 units, tests every 2 epochs (ablations in
-docs/benchmarks.md; until 2026-12-17 it had 2 x 256 units, which `--hidden 256` restores)."""
+Q-filter, half the episodes started from expert states, 2 x 128 units, tests every 2 epochs, its best policy
+confirmed on 30 more episodes (since 2026-12-24, fast@3: 10 of 10 fresh seeds at >= 95 % on 100 fresh episodes
+against 8 of 10 without; docs/benchmarks.md), ablations in docs/benchmarks.md; until 2026-12-17 it had 2 x 256
+units, which `--hidden 256` restores."""
 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
@@ -44,7 +47,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     # checkpoint chosen on the same 40 test episodes at every test (2026-12-18; before: 10 fresh ones, the
     # `objects=ycb` mix). (Trained and measured with 2 x 256 units, the fast preset's size until 2026-12-17.)
     "daily": {**FAST, "hidden": 256, "objects": "ycb,paper_cylinder", "expert": "reach", "residual": True,
-              "episodes": 600, "test_episodes": 40, "test_same_episodes": True},
+              "episodes": 600, "test_episodes": 40, "test_same_episodes": True, "confirm_episodes": 0},
     # Real reaches (docs/differences.md, "The `human` preset"): the recorded reaches of all shipped
     # subjects (narrow them with subjects=...), the expert chosen on recorded reaches, 600 agent episodes.
     "human": dict(transport="human", expert="reach", residual=True, episodes=600),
@@ -56,11 +59,12 @@ PRESETS: dict[str, dict[str, Any]] = {
 """Overrides of the TrainConfig defaults (and environment options) for each named preset."""
 
 
-PRESET_VERSIONS: dict[str, int] = {"paper": 1, "fast": 2, "daily": 2, "human": 2, "prosthesis": 1}
+PRESET_VERSIONS: dict[str, int] = {"paper": 1, "fast": 3, "daily": 2, "human": 2, "prosthesis": 1}
 """Each preset's version, recorded in config.json as NAME@VERSION (a config.json with none was written before
 versions were recorded, 2026-12-23). A preset whose meaning changes gets the next: fast@2 has 2 x 128 units since
-2026-12-17 (fast@1: 2 x 256); daily@2 and human@2 learn a residual on the `reach` expert since 2026-12-18 (daily@1
-imitated the `object` expert, human@1 the `reach` expert, without a residual)."""
+2026-12-17 (fast@1: 2 x 256), fast@3 confirms its best policy on 30 more episodes since 2026-12-24; daily@2 and
+human@2 learn a residual on the `reach` expert since 2026-12-18 (daily@1 imitated the `object` expert, human@1
+the `reach` expert, without a residual)."""
 
 
 def preset_name(preset: str) -> str:
@@ -76,7 +80,7 @@ class TrainConfig:
         "paper",
         "named starting point: paper (Table II, the paper's algorithm), fast (beyond the paper), human "
         "(recorded reaches of every shipped subject), daily (every YCB item of --objects ycb) or prosthesis (the "
-        "human preset's learner in the prosthesis world); config.json records its version, e.g. fast@2 "
+        "human preset's learner in the prosthesis world); config.json records its version, e.g. fast@3 "
         "(PRESET_VERSIONS)",
     )
     seed: int = option(0, "seed of networks, replay sampling and environments", bounds=(0, math.inf))
