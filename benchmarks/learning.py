@@ -41,6 +41,7 @@ SETTINGS = {
     "fast-no-layernorm": ["--preset", "fast", "--critic-layer-norm", "false"],
     "fast-no-twin-alpha": ["--preset", "fast", "--twin-q", "false", "--learn-alpha", "false"],
     "fast-utd2": ["--preset", "fast", "--gradient-steps", "2"],
+    "fast-utd4": ["--preset", "fast", "--gradient-steps", "4"],  # LayerNorm critics at 4 updates a frame
     "fast-bf16": ["--preset", "fast", "--bf16"],
     "fast-process": ["--preset", "fast", "--collector", "process"],  # collection in a second process
     "fast-h128": ["--preset", "fast", "--hidden", "128"],  # smaller networks: cheaper updates
