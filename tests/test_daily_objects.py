@@ -43,6 +43,8 @@ def test_each_seed_is_measured_after_training_and_reported_per_item(small, tmp_p
     for entry in summary["items"].values():  # the pooled interval holds both seeds' episodes
         assert entry["learned_pooled"]["n"] == 4 and len(entry["learned_by_seed"]) == 2
         assert set(entry["scripted"]) >= {"expert", "object expert"}
+    manifest = json.loads((out / "manifest.json").read_text())  # what wrote the folder, with its request
+    assert manifest["settings"]["experiment"] == NAME and manifest["settings"]["base"]["preset"] == "daily"
     table = (out / "daily.md").read_text()
     assert "| plum |" in table and "Cells of levels 1-2 below 90 %" in table
 

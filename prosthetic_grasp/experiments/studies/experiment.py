@@ -15,6 +15,7 @@ from typing import Any
 from tqdm import tqdm
 
 from prosthetic_grasp.experiments.atomic_files import atomic_write_text
+from prosthetic_grasp.experiments.manifest import write_manifest
 from prosthetic_grasp.experiments.studies import sweeps
 from prosthetic_grasp.experiments.studies.daily_objects import DailyObjects
 from prosthetic_grasp.experiments.studies.human_loso import LeaveOneSubjectOut
@@ -140,7 +141,9 @@ def run_experiment(
     trials, base, after = plan.trials, plan.base, plan.after
     _check_request(name, trials, base, out, sources, report_only)
     try:
-        sweeps.check_or_write_spec(out, sweeps.sweep_spec(name, seeds, plan.spec_base))
+        spec = sweeps.sweep_spec(name, seeds, plan.spec_base)
+        sweeps.check_or_write_spec(out, spec)
+        write_manifest(out, {**spec, "checkpoint": checkpoint, "report_only": report_only})
         if not report_only:
             sweeps.check_trained_trials(out, trials, base)
     except ValueError as exc:
