@@ -10,7 +10,7 @@ set -euo pipefail
 out=$1 dest=$2
 mkdir -p "$dest/trials"
 cp "$out"/sweep.json "$out"/summary.json "$out"/summary.md "$dest"/
-[ -e "$out"/manifest.json ] && cp "$out"/manifest.json "$dest"/  # what wrote it (experiments/manifest.py)
+[ -e "$out"/manifest.json ] && cp "$out"/manifest.json "$dest"/  # what wrote it (experiments/training/manifest.py)
 for report in "$out"/loso*.json "$out"/loso*.md "$out"/daily*.json "$out"/daily*.md; do
   [ -e "$report" ] && cp "$report" "$dest"/
 done

@@ -4,7 +4,7 @@ import json
 
 from prosthetic_grasp import __version__
 from prosthetic_grasp.cli import main
-from prosthetic_grasp.experiments.manifest import command_line
+from prosthetic_grasp.experiments.training.manifest import command_line
 
 TINY = ["--frames=300", "--learning-starts=100", "--epoch-frames=150", "--test-every-epochs=1",
         "--test-episodes=1", "--checkpoint-every-epochs=1", "--buffer-size=5000", "--hidden=32", "--batch-size=32",

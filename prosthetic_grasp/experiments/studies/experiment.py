@@ -15,7 +15,6 @@ from typing import Any
 from tqdm import tqdm
 
 from prosthetic_grasp.experiments.atomic_files import atomic_write_text
-from prosthetic_grasp.experiments.manifest import write_manifest
 from prosthetic_grasp.experiments.studies import sweeps
 from prosthetic_grasp.experiments.studies.daily_objects import DailyObjects
 from prosthetic_grasp.experiments.studies.human_loso import LeaveOneSubjectOut
@@ -23,6 +22,7 @@ from prosthetic_grasp.experiments.studies.process_pool import check_workers, def
 from prosthetic_grasp.experiments.studies.study import FIGURES, Plan, Study
 from prosthetic_grasp.experiments.studies.sweep_statistics import figure_png, markdown_table, summarize
 from prosthetic_grasp.experiments.training.config import ConfigError
+from prosthetic_grasp.experiments.training.manifest import write_manifest
 
 ENGINES: tuple[str, ...] = ("local", "ray")
 _REGISTERED: tuple[Study, ...] = (*FIGURES, LeaveOneSubjectOut(), DailyObjects())

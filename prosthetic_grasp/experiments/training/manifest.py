@@ -20,7 +20,7 @@ from prosthetic_grasp.system_info import cpu_model
 
 MANIFEST = "manifest.json"
 HISTORY_KEPT = 50  # earlier commands listed (the newest first)
-SOURCE = Path(__file__).resolve().parents[2]  # the checkout the package runs from, if it is one
+SOURCE = Path(__file__).resolve().parents[3]  # the checkout the package runs from, if it is one
 
 
 def source_commit(source: Path = SOURCE) -> dict[str, Any] | None:
