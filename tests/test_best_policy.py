@@ -14,7 +14,12 @@ from prosthetic_grasp.experiments.training.records.best_policy import CONFIRM_SE
 
 
 class FakeRun(SimpleNamespace):
-    """What BestPolicy sees of a trainer: the confirmation's success is whatever the test says `policy` is."""
+    """What BestPolicy sees of a trainer: the confirmation's success is whatever the test says `policy` is; each
+    policy is its own number of gradient steps."""
+
+    @property
+    def agent(self):
+        return SimpleNamespace(updates=list(self.true_success).index(self.policy))
 
     def score(self, episodes, seed):
         self.scored.append((episodes, seed))
@@ -84,3 +89,13 @@ def test_a_tie_in_confirmed_success_goes_to_the_newer_policy_whatever_its_return
     run.policy = "final"
     BestPolicy().finished(run)
     assert run.saved == ["a", "final"]
+
+
+def test_a_policy_is_confirmed_once_even_when_the_final_test_follows_the_ends_confirmation():
+    run = fake_run(30, {"a": 0.9, "final": 1.0})
+    hook = BestPolicy()
+    run_tests(run, hook, [("a", 0.8)])
+    run.policy = "final"
+    hook.finished(run)  # the end's confirmation, then the final test of the same policy
+    run_tests(run, hook, [("final", 1.0)])
+    assert len(run.scored) == 2 and run.saved == ["a", "final", "final"]

@@ -28,7 +28,6 @@ EXPERT_PRESETS: dict[str, dict[str, float]] = {
 """Named parameter sets of `ScriptedExpert` (`ScriptedExpert.preset(name)`, the training option `expert`)."""
 
 
-
 @dataclass(frozen=True)
 class ScriptedExpert:
     """Open to `h_open` while far, close towards `h_closed` once near (eq. 5).

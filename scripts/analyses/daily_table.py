@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from prosthetic_grasp.experiments.studies.solvability import member_success, read_table
+from prosthetic_grasp.experiments.studies.daily_objects import item_counts, item_oracle
 from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
 
 
@@ -46,15 +46,11 @@ def files_of(group: str, name: str) -> list[str]:
 def rates(path: str, policy: str) -> dict[str, tuple[int, int]]:
     """item -> (successes, episodes) of `policy` in one objects.json."""
     with open(path) as f:
-        rows = [r for r in json.load(f) if r["policy"] == policy]
-    return {r["label"]: (round(r["success_rate"] * r["episodes"]), r["episodes"]) for r in rows}
+        return item_counts(json.load(f), policy)
 
 
 def main(oracle_csv: str, groups: list[str]) -> int:
-    table = read_table(oracle_csv)
-    matrix = member_success(table)
-    oracle = {item: float(matrix[np.array([r["object"] == item for r in table])].max(1).mean())
-              for item in dict.fromkeys(r["object"] for r in table)}  # fmt: skip
+    oracle = item_oracle(Path(oracle_csv))
     named = {label: files_of(files, "objects.json") for label, files in (g.split("=", 1) for g in groups)}
     files = [f for group in named.values() for f in group]
     scripted = {}  # each scripted policy from the first file that measured it (the same seeds in every file)

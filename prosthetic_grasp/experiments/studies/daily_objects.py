@@ -29,11 +29,12 @@ from prosthetic_grasp.experiments.atomic_files import atomic_write_text
 from prosthetic_grasp.experiments.studies.study import Plan, StudyReport
 from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
 from prosthetic_grasp.experiments.studies.sweeps import Trial, trial_dir
+from prosthetic_grasp.experiments.training.run_dir import POLICY_FILES
 
 NAME = "daily-objects"
 DEFAULT_BASE: dict[str, Any] = {"preset": "daily"}
 SETTING = "daily"  # the one setting; its trials are daily-seed0, daily-seed1, ...
-CHECKPOINTS: tuple[str, ...] = ("final", "best")
+CHECKPOINTS: tuple[str, ...] = tuple(POLICY_FILES)  # the policy measured: the last, or the one its tests chose
 OBJECT_EPISODES = 30  # episodes per item, the same seeds for every item and policy
 CYLINDER_EPISODES = 100  # fresh episodes on the paper's cylinder
 GRID_EPISODES = 30  # episodes per robustness cell and policy
@@ -106,17 +107,17 @@ class ObjectEvaluation:
         return float(json.loads((where / "cylinder.json").read_text())["success_rate"])
 
 
-def _counts(rows: Sequence[dict[str, Any]], policy: str) -> dict[str, tuple[int, int]]:
+def item_counts(rows: Sequence[dict[str, Any]], policy: str) -> dict[str, tuple[int, int]]:
     """item -> (successes, episodes) of `policy` in the rows of one objects.json."""
     return {r["label"]: (round(r["success_rate"] * r["episodes"]), r["episodes"]) for r in rows
             if r["policy"] == policy}  # fmt: skip
 
 
-def _oracle(out: Path) -> dict[str, float]:
-    """Each item's oracle (the best member of the expert family per episode) from OUT/solvable_objects.csv."""
+def item_oracle(path: Path) -> dict[str, float]:
+    """Each item's oracle (the best member of the expert family per episode) from a `solvable --objects` table;
+    none where the file is missing."""
     from prosthetic_grasp.experiments.studies.solvability import member_success, read_table
 
-    path = out / ORACLE_TABLE
     if not path.exists():
         return {}
     table = read_table(path)
@@ -135,12 +136,12 @@ def daily_summary(out: Path, trials: Sequence[Trial], checkpoint: str) -> dict[s
     objects = {t.seed: rows for t in trials if (rows := _read(evaluation_dir(out, t, checkpoint) / "objects.json"))}
     cylinder = {t.seed: r for t in trials if (r := _read(evaluation_dir(out, t, checkpoint) / "cylinder.json"))}
     grids = {t.seed: g for t in trials if (g := _read(evaluation_dir(out, t, checkpoint) / "robustness.json"))}
-    oracle = _oracle(out)
+    oracle = item_oracle(out / ORACLE_TABLE)
     scripted = {}  # each scripted policy from the first seed that measured it (the same episodes in every seed)
     for policy in SCRIPTED:
-        if found := next((c for c in (_counts(rows, policy) for rows in objects.values()) if c), None):
+        if found := next((c for c in (item_counts(rows, policy) for rows in objects.values()) if c), None):
             scripted[policy] = found
-    learned = {seed: _counts(rows, "trained") for seed, rows in objects.items()}
+    learned = {seed: item_counts(rows, "trained") for seed, rows in objects.items()}
     items: dict[str, Any] = {}
     for item in dict.fromkeys(i for counts in learned.values() for i in counts):
         seeds = {s: c[item] for s, c in learned.items() if item in c}
@@ -173,6 +174,7 @@ def daily_summary(out: Path, trials: Sequence[Trial], checkpoint: str) -> dict[s
         "items_at_target": sum(items[i]["learned_median"] >= TARGET for i in targets),
         "items_the_oracle_holds_at_target": len(targets),
         "cylinder": {s: r["success_rate"] for s, r in sorted(cylinder.items())},
+        "cylinder_episodes": sorted({r["episodes"] for r in cylinder.values()}),
         "grid": cells,
         "grid_misses": misses,
     }
@@ -203,7 +205,8 @@ def markdown_report(summary: dict[str, Any]) -> str:
                      f"{summary['items_the_oracle_holds_at_target']} items the oracle grasps at >= 90 %")  # fmt: skip
         lines.append(line + ".")
     if summary["cylinder"]:
-        lines.append(f"\nThe paper's cylinder, {CYLINDER_EPISODES} fresh episodes: "
+        episodes = " or ".join(map(str, summary["cylinder_episodes"]))
+        lines.append(f"\nThe paper's cylinder, {episodes} fresh episodes: "
                      + ", ".join(f"seed {s} {_pct(r)}" for s, r in summary["cylinder"].items()) + ".")  # fmt: skip
     if summary["grid"]:
         lines += ["", "| family | level | paper's expert | learned (median; seeds) |", "|---|---|---|---|"]

@@ -36,6 +36,7 @@ from prosthetic_grasp.experiments.studies.solvability import (
 from prosthetic_grasp.experiments.studies.study import Plan, StudyReport
 from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
 from prosthetic_grasp.experiments.studies.sweeps import Trial, trial_config, trial_dir
+from prosthetic_grasp.experiments.training.run_dir import POLICY_FILES
 from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, member_index
 
 NAME = "human-loso"
@@ -43,7 +44,7 @@ DEFAULT_BASE: dict[str, Any] = {"preset": "human"}
 """A fold's training settings unless the request says otherwise: the real-reach recipe."""
 
 HELD_OUT_FIELDS = ("reach", "subject", "seed", "success", "outcome", "return")
-TEST_CHECKPOINTS: tuple[str, ...] = ("final", "best")
+TEST_CHECKPOINTS: tuple[str, ...] = tuple(POLICY_FILES)
 """Which policy of a trial the held-out test runs: the last, or the one its own tests chose (best_policy.pt)."""
 FOLD_PREFIX = "holdout-"  # a fold's setting: holdout-<the subject it leaves out>
 COLUMNS: tuple[str, ...] = ("learned", "learned_solvable", "expert", "expert_solvable", "fold_rule", "paper_expert",

@@ -12,6 +12,7 @@ import shlex
 import subprocess
 import sys
 from collections.abc import Sequence
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -23,9 +24,11 @@ HISTORY_KEPT = 50  # earlier commands listed (the newest first)
 SOURCE = Path(__file__).resolve().parents[3]  # the checkout the package runs from, if it is one
 
 
+@cache
 def source_commit(source: Path = SOURCE) -> dict[str, Any] | None:
     """The git commit of the package's source and whether its tracked files differ from it; None where the package
-    is not run from a git checkout (an installed wheel) or git is missing."""
+    is not run from a git checkout (an installed wheel) or git is missing. Read once a process (two git calls):
+    a sweep's worker starts many runs."""
 
     def git(*args: str) -> str:
         done = subprocess.run(["git", "-C", str(source), *args], capture_output=True, text=True, timeout=10,

@@ -31,10 +31,13 @@ KEEP: tuple[str, ...] = ("resumable", "policies")
 """What `clean` keeps of a run besides the policies, metrics and figures: the newest checkpoint, or nothing more."""
 
 
+POLICY_FILES: dict[str, str] = {"final": "policy.pt", "best": "best_policy.pt"}
+"""A run's named policies: the last one, and the one its tests chose (records/best_policy.py)."""
+
+
 def run_policy_file(run_dir: str | Path, checkpoint: str = "final") -> Path:
     """The policy file of a run: "final" (policy.pt), "best" (best_policy.pt) or a path to a checkpoint file."""
-    run_dir = Path(run_dir)
-    return {"final": run_dir / "policy.pt", "best": run_dir / "best_policy.pt"}.get(checkpoint, Path(checkpoint))
+    return Path(run_dir) / POLICY_FILES[checkpoint] if checkpoint in POLICY_FILES else Path(checkpoint)
 
 
 def lock_run_dir(run_dir: Path, owner: str) -> IO[str]:

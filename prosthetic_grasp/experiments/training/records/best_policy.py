@@ -28,13 +28,22 @@ class BestPolicy(Hook):
     """Keeps its bests in the trainer (`best_test_success`, `best_test_return`, `best_confirmed`), which
     checkpoints them."""
 
+    def __init__(self) -> None:
+        self._confirmed: tuple[int, tuple[float, float]] | None = None  # (gradient steps, result) of the last
+
+    def _confirm(self, trainer: Run) -> tuple[float, float]:
+        """`confirm`, once per policy: the final test after the end's confirmation reuses it."""
+        if self._confirmed is None or self._confirmed[0] != trainer.agent.updates:
+            self._confirmed = (trainer.agent.updates, confirm(trainer))
+        return self._confirmed[1]
+
     def tested(self, trainer: Run, row: dict[str, Any]) -> None:
         score = (row["test_success"], row["test_return"])
         if score <= (trainer.best_test_success, trainer.best_test_return):
             return
         trainer.best_test_success, trainer.best_test_return = score
         if trainer.config.confirm_episodes:
-            confirmed = confirm(trainer)
+            confirmed = self._confirm(trainer)
             if confirmed[0] < trainer.best_confirmed[0]:
                 return  # the test was luck: the kept policy stays
             trainer.best_confirmed = confirmed
@@ -42,7 +51,7 @@ class BestPolicy(Hook):
 
     def finished(self, trainer: Run) -> None:
         if trainer.config.confirm_episodes:
-            confirmed = confirm(trainer)
+            confirmed = self._confirm(trainer)
             if confirmed[0] >= trainer.best_confirmed[0]:
                 trainer.best_confirmed = confirmed
                 trainer.save_policy(trainer.run_dir / "best_policy.pt")
