@@ -125,6 +125,12 @@ def test_loso_on_a_lab_directory_reports_per_subject_and_resumes(lab, tmp_path, 
                 shutil.rmtree(kept) if kept.is_dir() else kept.unlink()
     assert main(argv) == 0
     assert not list(out.rglob("policy.pt")) and (out / "loso.json").read_text() == report
+    # ... but a checkpoint it never tested cannot be: it refuses instead of training the folds over their metrics.
+    metrics = {p: p.read_bytes() for p in out.rglob("metrics.csv")}
+    capsys.readouterr()
+    assert main([*argv, "--checkpoint", "best"]) == 2
+    assert "holdout-01-seed0 was trained to its budget but its policy.pt is gone" in capsys.readouterr().err
+    assert {p: p.read_bytes() for p in out.rglob("metrics.csv")} == metrics
 
 
 def test_oracle_tables_are_taken_only_from_a_study_of_the_same_world(lab, tmp_path):

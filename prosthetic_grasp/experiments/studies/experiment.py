@@ -143,9 +143,10 @@ def run_experiment(
     try:
         spec = sweeps.sweep_spec(name, seeds, plan.spec_base)
         sweeps.check_or_write_spec(out, spec)
-        write_manifest(out, {**spec, "checkpoint": checkpoint, "report_only": report_only})
         if not report_only:
             sweeps.check_trained_trials(out, trials, base)
+            sweeps.check_policies_kept(out, trials, base, after)
+        write_manifest(out, {**spec, "checkpoint": checkpoint, "report_only": report_only})
     except ValueError as exc:
         raise ExperimentError(str(exc)) from None
     report = ExperimentReport(out, trials=len(trials), finished=0)

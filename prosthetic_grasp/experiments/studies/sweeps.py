@@ -234,6 +234,32 @@ def check_trained_trials(out: Path, trials: list[Trial], base: dict[str, Any]) -
                              "(--report-only still reports what it holds)")  # fmt: skip
 
 
+def spent_budget_without_policy(out: Path, trial: Trial, base: dict[str, Any]) -> bool:
+    """Whether a trial's metrics.csv says its budget was spent while its policy.pt is gone (a folder rebuilt
+    from the small files scripts/sync_study_docs.sh keeps, or a policy deleted by hand)."""
+    metrics = trial_dir(out, trial) / "metrics.csv"
+    if is_trained(out, trial) or not metrics.is_file():
+        return False
+    with metrics.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return False
+    config = trial_config(trial, base)
+    if config.frames is not None:
+        return float(rows[-1]["frames"]) >= config.frames
+    return config.episodes is not None and float(rows[-1]["agent_episodes"]) >= config.episodes
+
+
+def check_policies_kept(out: Path, trials: list[Trial], base: dict[str, Any], after: AfterTraining | None) -> None:
+    """ValueError when a trial the study still has to work on was trained to its budget but its policy is gone:
+    training it again would overwrite its metrics with another run's."""
+    for t in trials:
+        if not is_finished(out, t, after) and spent_budget_without_policy(out, t, base):
+            raise ValueError(f"{out}: trial {t.name} was trained to its budget but its policy.pt is gone (only its "
+                             "small files are kept), so this step cannot run on it; give the study a folder that "
+                             "holds its policies, or another --out to train afresh")  # fmt: skip
+
+
 def write_results_csv(rows: list[dict[str, Any]], path: Path) -> None:
     atomic_write_csv(path, rows, RESULT_FIELDS)
 
