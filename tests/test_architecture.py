@@ -16,13 +16,15 @@ ALLOWED: dict[str, set[str]] = {
     "expert": {"env", "expert"},
     "agent": {"agent"},
     "runtime": {"runtime"},
+    "tasks": {"env", "tasks"},  # the benchmark's registry: what a task is, built from env's options
     "system_info": {"env"},
     SHARED: {"env", "expert", SHARED},
     "experiments.datasets": {"env", "expert", SHARED, "experiments.datasets"},
     "experiments.training": _TRAINING,
-    "experiments.studies": _TRAINING | {"experiments.studies"},
+    # runtime and tasks: the benchmark's scorer runs exported controllers on the registered tasks
+    "experiments.studies": _TRAINING | {"experiments.studies", "runtime", "tasks"},
     "experiments.deployment": {"agent", "runtime", SHARED, "experiments.training", "experiments.deployment"},
-    "cli": {"agent", "env", "expert", "runtime", "system_info", "cli", SHARED, "experiments.datasets",
+    "cli": {"agent", "env", "expert", "runtime", "system_info", "tasks", "cli", SHARED, "experiments.datasets",
             "experiments.training", "experiments.studies", "experiments.deployment"},  # the top: it wires the parts
 }
 

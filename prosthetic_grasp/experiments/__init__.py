@@ -5,8 +5,9 @@
 - `datasets/`: expert demonstrations as Minari datasets. Imports the shared base, `env` and `expert`.
 - `training/`: the training config, the trainer (Algorithm 1), checkpoints and a run's trained policy.
   Imports `agent`, `env`, `expert`, `datasets` and the shared base.
-- `studies/`: seed sweeps of the paper's figures (local pool or Ray), their statistics, the robustness grid.
-  Imports `training` and everything below it.
+- `studies/`: seed sweeps of the paper's figures (local pool or Ray), their statistics, the robustness grid, and
+  the benchmark's scorer. Imports `training` and everything below it, and `runtime` (the scorer runs exported
+  controllers).
 - `deployment/`: export of a trained policy for `prosthetic_grasp.runtime` (ONNX, TorchScript).
   Imports `training`, `runtime` and the shared base.
 

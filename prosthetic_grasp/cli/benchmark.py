@@ -1,0 +1,46 @@
+"""`benchmark`: score any controller on the registered tasks (prosthetic_grasp/tasks.py) into a score card."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from prosthetic_grasp.cli.common import UsageError, check_workers, positive_int
+from prosthetic_grasp.tasks import TASKS
+
+
+def benchmark_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("benchmark", help="score a controller on the registered tasks: a score card (resumable)")
+    p.add_argument("policy", metavar="POLICY",
+                   help="a run directory (train or distill), an .onnx file (export), module:function (a Python "
+                   "callable from observation to action) or a built-in expert (paper, reach, open, object, ...)")
+    p.add_argument("--tasks", default="all",
+                   help=f"comma-separated task names, short (Paper, Reach-v1) or full ({', '.join(TASKS)}), or "
+                   "all: every task the controller can take")  # fmt: skip
+    p.add_argument("--workers", type=positive_int, default=1, help="parallel units (a subject, an item, 25 seeds)")
+    p.add_argument("--out", type=Path, default=None, help="score card folder (default runs/benchmark/<policy>)")
+    p.add_argument("--json", action="store_true", help="print the score card as JSON instead of Markdown")
+    p.set_defaults(func=cmd_benchmark)
+
+
+def cmd_benchmark(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from prosthetic_grasp.experiments.studies.benchmark import BenchmarkError, plan_benchmark, run_benchmark
+
+    check_workers(args.workers)
+    name = Path(args.policy.rstrip("/")).name.replace(":", "-") or "policy"
+    out = args.out or Path("runs/benchmark") / name
+    try:
+        plan = plan_benchmark(args.policy, args.tasks, out)
+    except (BenchmarkError, FileNotFoundError, ValueError) as exc:
+        raise UsageError(str(exc).splitlines()[0]) from None
+    with tqdm(total=len(plan.jobs), unit="unit", desc="benchmark") as bar:
+        card = run_benchmark(plan, args.workers, on_done=lambda i, rows: bar.update())
+    if args.json:
+        print(json.dumps(card, indent=1))
+    else:
+        print((out / "score_card.md").read_text(), end="")
+        print(f"score card: {out / 'score_card.json'}, {out / 'score_card.md'}")
+    return 0

@@ -1,0 +1,331 @@
+"""Score any controller on the registered tasks (`prosthetic-grasp benchmark`): a score card in JSON and Markdown.
+
+A controller is a run directory of `train` or `distill`, an ONNX file of `export`, a Python callable given as
+`module:function` (observation in, action out: a lab's own controller, no training code of ours), or a built-in
+expert's name. Each task (prosthetic_grasp/tasks.py) is cut into units (a subject of a reach task, an item, or 25
+seeds of a world), each unit's episodes are written to `OUT/<task id>/<unit>.csv` as it finishes, and a unit
+already there is kept: a stopped benchmark resumes. Units run in parallel on the process pool.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib
+import json
+import os
+import sys
+from collections import Counter
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from prosthetic_grasp import __version__
+from prosthetic_grasp.env.options import POLICY_INPUT, EnvOptions
+from prosthetic_grasp.experiments.atomic_files import atomic_write_csv, atomic_write_text
+from prosthetic_grasp.experiments.rollout import OUTCOMES, Policy, run_episode
+from prosthetic_grasp.experiments.studies.human_loso import held_out_episodes
+from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
+from prosthetic_grasp.experiments.studies.solvability import GRASP_POINT_SEED, read_table
+from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
+from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, make_expert
+from prosthetic_grasp.tasks import REACH_SEED, TASKS, Task, task
+
+assert REACH_SEED == GRASP_POINT_SEED, "a reach task's episodes are the oracle's"
+UNIT_FIELDS = ("unit", "episode", "seed", "success", "outcome")
+SEEDS_A_UNIT = 25
+EXPERTS: tuple[str, ...] = (*EXPERT_PRESETS, "object")
+ORACLE_DIR = Path(__file__).resolve().parents[2] / "env" / "assets" / "oracle"
+
+
+class BenchmarkError(ValueError):
+    """A controller or task that cannot be scored, in one line naming it and what to do."""
+
+
+@dataclass(frozen=True)
+class Controller:
+    """What `benchmark` scores, named by the command line's POLICY (picklable: it travels to the workers)."""
+
+    spec: str
+
+    @property
+    def kind(self) -> str:
+        if Path(self.spec).is_dir():
+            return "run directory"
+        if self.spec.endswith(".onnx"):
+            return "onnx"
+        if self.spec in EXPERTS:
+            return "expert"
+        if ":" in self.spec:
+            return "callable"
+        raise BenchmarkError(f"POLICY {self.spec!r} is neither a run directory, an .onnx file, module:function nor "
+                             f"an expert ({', '.join(EXPERTS)})")  # fmt: skip
+
+    def _input(self) -> dict[str, Any]:
+        """The observation options the controller reads (empty: it takes the task's)."""
+        if self.kind == "run directory":
+            from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
+
+            options = load_run_policy(self.spec).env_options
+            return {k: getattr(options, k) for k in (*POLICY_INPUT, "action_mode", "hand")}
+        if self.kind == "onnx":
+            from prosthetic_grasp.runtime import GraspController
+
+            meta = GraspController(self.spec, backend="numpy").metadata
+            keep = ("obs_set", "action_mode", "obs_history", "obs_history_step")
+            student = {"obs_set": "O6"} if meta.get("kind") == "student" else {}
+            return {k: meta[k] for k in keep if k in meta} | student
+        return {}
+
+    def trained_on(self, t: Task) -> set[str] | None:
+        """The task's units this controller trained on: a run directory's subjects or items (from its config);
+        none for an expert or a lab's callable; None (unknown) for an ONNX file."""
+        if self.kind == "onnx":
+            return None
+        if self.kind != "run directory" or not t.split:
+            return set()
+        from prosthetic_grasp.env.objects import parse_objects
+        from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
+
+        options = load_run_policy(self.spec).env_options
+        if t.split == "subjects":
+            return {r.subject for r in options.human_reaches()} if options.transport == "human" else set()
+        return set(parse_objects(options.objects)) if options.objects else set()
+
+    def world(self, t: Task) -> EnvOptions:
+        """The task's world with the controller's observation; BenchmarkError when it cannot take the task."""
+        world, wants = t.env_options(), self._input()
+        if wants.get("hand", world.hand) != world.hand:
+            raise BenchmarkError(f"{t.id} fixes hand={world.hand}; {self.spec} was trained with hand={wants['hand']}")
+        camera = (wants.get("obs_set", world.obs_set) == "O6", world.obs_set == "O6")
+        if camera[0] != camera[1]:
+            raise BenchmarkError(f"{t.id} is {'a palm-camera' if camera[1] else 'a state'} task and {self.spec} "
+                                 f"reads {'O6' if camera[0] else wants.get('obs_set')}: score it on the "
+                                 f"{'camera' if camera[0] else 'state'} tasks")  # fmt: skip
+        wants.pop("hand", None)
+        return world.replace(**wants) if wants else world
+
+    def policy(self, world: EnvOptions) -> Policy:
+        """The controller as a Policy for an environment of `world` (built in the worker that runs it)."""
+        from prosthetic_grasp.env.hands import load_hand
+
+        if self.kind == "expert":
+            return make_expert(self.spec, world.n_actions(), load_hand(world.hand))
+        if self.kind == "run directory":
+            from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
+
+            return load_run_policy(self.spec)
+        if self.kind == "onnx":
+            return _OnnxPolicy(self.spec)
+        fn = self.callable()
+        return lambda obs, info: np.asarray(fn(obs), dtype=np.float32)
+
+    def callable(self) -> Callable[[Any], Any]:
+        """module:function, imported as `python -m` would (the working directory first on the path)."""
+        module, _, name = self.spec.partition(":")
+        if os.getcwd() not in sys.path:
+            sys.path.insert(0, os.getcwd())
+        try:
+            fn = getattr(importlib.import_module(module), name)
+        except (ImportError, AttributeError) as exc:
+            raise BenchmarkError(f"POLICY {self.spec}: cannot import {name} from {module} ({exc})") from None
+        if not callable(fn):
+            raise BenchmarkError(f"POLICY {self.spec}: {name} is not callable")
+        return fn
+
+
+class _OnnxPolicy:
+    """An exported controller as a Policy: reset at each episode's first step (info["world"] is there)."""
+
+    def __init__(self, path: str) -> None:
+        from prosthetic_grasp.runtime import GraspController
+
+        self.controller = GraspController(path, backend="numpy")
+
+    def __call__(self, obs: Any, info: Mapping[str, Any]) -> np.ndarray:
+        if "world" in info:
+            self.controller.reset()
+        if isinstance(obs, dict):
+            return self.controller(obs["sensed"], image=obs["image"])
+        return self.controller(obs)
+
+
+def units(t: Task) -> list[str]:
+    """How a task is cut: its subjects, its items, or its seeds in chunks of SEEDS_A_UNIT."""
+    world = t.env_options()
+    if t.split == "subjects":
+        return sorted({r.subject for r in world.human_reaches()})
+    if t.split == "objects":
+        return [*t.train, *t.held_out]
+    return [f"seeds-{i:03d}" for i in range(0, t.episodes, SEEDS_A_UNIT)]
+
+
+def score_unit(controller: Controller, task_id: str, unit: str) -> list[dict[str, Any]]:
+    """The episodes of one unit: rows of UNIT_FIELDS."""
+    t = TASKS[task_id]
+    world = controller.world(t)
+    policy = controller.policy(world)
+    if t.split == "subjects":
+        return [{"unit": unit, "episode": r["reach"], "seed": REACH_SEED, "success": r["success"],
+                 "outcome": r["outcome"]} for r in held_out_episodes(policy, world, unit)]  # fmt: skip
+    from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+
+    if t.split == "objects":
+        world, seeds = world.replace(objects=unit), range(t.seed, t.seed + t.episodes)
+    else:
+        start = t.seed + int(unit.removeprefix("seeds-"))
+        seeds = range(start, min(start + SEEDS_A_UNIT, t.seed + t.episodes))
+    env = ProstheticGraspEnv(world)
+    rows = []
+    for i, seed in enumerate(seeds):
+        episode = run_episode(env, policy, seed)
+        rows.append({"unit": unit, "episode": i, "seed": seed, "success": int(episode.success),
+                     "outcome": episode.outcome})  # fmt: skip
+    env.close()
+    return rows
+
+
+def _rate(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    k, n = sum(int(r["success"]) for r in rows), len(rows)
+    return {"successes": k, "n": n, "rate": k / n if n else float("nan"), "ci95": list(wilson_interval(k, n))}
+
+
+def _oracle(t: Task, rows: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
+    if not t.oracle:
+        return None
+    table = {r["reach"]: r for r in read_table(ORACLE_DIR / t.oracle)}
+    solvable = [{"success": int(table[r["episode"]]["solvable"])} for r in rows]
+    return _rate(solvable)
+
+
+def task_card(t: Task, rows: Sequence[dict[str, Any]], trained_on: set[str] | None = None) -> dict[str, Any]:
+    """One task's part of the score card; `trained_on`: the units the controller trained on (None: unknown).
+
+    A unit is held out when the task holds it out (the YCB task's items) or, on a task split by subject, when the
+    controller did not train on it; `held_out` and `trained_on` pool each kind where the card has both."""
+    by_unit: dict[str, list[dict[str, Any]]] = {}
+    for r in rows:
+        by_unit.setdefault(str(r["unit"]), []).append(r)
+    outcomes = Counter(r["outcome"] for r in rows)
+    card: dict[str, Any] = {
+        "task": t.id, "version": t.version, "summary": t.summary, "interval": t.interval, **_rate(rows),
+        "failures": {o: outcomes.get(o, 0) for o in OUTCOMES[1:]},
+        "units": {u: {**_rate(rs), "held_out": _held_out(t, u, trained_on)} for u, rs in by_unit.items()},
+        "oracle": _oracle(t, rows),
+        "trained_on_units": None if trained_on is None else sorted(trained_on & set(by_unit)),
+    }  # fmt: skip
+    held = {u for u in by_unit if card["units"][u]["held_out"]}
+    if held and held != set(by_unit):
+        card["held_out"] = _rate([r for r in rows if r["unit"] in held])
+        card["trained_on"] = _rate([r for r in rows if r["unit"] not in held])
+    return card
+
+
+def _held_out(t: Task, unit: str, trained_on: set[str] | None) -> bool:
+    if t.split == "objects":
+        return unit in t.held_out and (trained_on is None or unit not in trained_on)
+    return t.split == "subjects" and trained_on is not None and unit not in trained_on
+
+
+def _pct(entry: dict[str, Any]) -> str:
+    lo, hi = entry["ci95"]
+    return f"{100 * entry['rate']:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] ({entry['successes']}/{entry['n']})"
+
+
+def card_markdown(card: dict[str, Any]) -> str:
+    interval = card["tasks"][0]["interval"] if card["tasks"] else ""
+    lines = [f"# Score card: {card['controller']} ({card['kind']})", "",
+             f"prosthetic-grasp {card['package_version']}; {interval}", "",
+             "| task | success | oracle bound | knocked over / never lifted / dropped |",
+             "|---|---|---|---|"]  # fmt: skip
+    for c in card["tasks"]:
+        f = c["failures"]
+        oracle = _pct(c["oracle"]) if c["oracle"] else "-"
+        lines.append(f"| {c['task']} | {_pct(c)} | {oracle} | "
+                     f"{f['knocked over']} / {f['never lifted']} / {f['lifted, then dropped']} |")  # fmt: skip
+    for c in card["tasks"]:
+        lines += ["", f"## {c['task']}: {c['summary']}", "", "| unit | success |", "|---|---|"]
+        lines += [f"| {u}{' (held out)' if e['held_out'] else ''} | {_pct(e)} |" for u, e in c["units"].items()]
+        if "held_out" in c:
+            lines += ["", f"Held out: {_pct(c['held_out'])}; trained on: {_pct(c['trained_on'])}."]
+        if c["trained_on_units"]:
+            lines += ["", f"The controller trained on {', '.join(c['trained_on_units'])}: those rows are not a "
+                      "held-out score."]  # fmt: skip
+    for name, why in card["not_applicable"].items():
+        lines += ["", f"{name}: not scored ({why})."]
+    return "\n".join(lines) + "\n"
+
+
+def select_tasks(names: str) -> list[Task]:
+    """`all`, or comma-separated task names; BenchmarkError names an unknown one."""
+    if names == "all":
+        return list(TASKS.values())
+    try:
+        return [task(n.strip()) for n in names.split(",") if n.strip()]
+    except ValueError as exc:
+        raise BenchmarkError(str(exc)) from None
+
+
+@dataclass(frozen=True)
+class BenchmarkPlan:
+    """What a benchmark request will do: the tasks it scores, those it cannot, and the units still to run."""
+
+    controller: Controller
+    tasks: list[Task]
+    not_applicable: dict[str, str]
+    out: Path
+    jobs: list[tuple[Controller, str, str]]
+
+
+def plan_benchmark(spec: str, names: str, out: Path) -> BenchmarkPlan:
+    """Check a request and list its units not yet scored in `out`; writes nothing.
+
+    Raises BenchmarkError: an unknown task or controller, a named task the controller cannot take, or an `out`
+    that holds another controller's score."""
+    controller = Controller(spec)
+    if controller.kind == "callable":
+        controller.callable()  # imports here, so a typo is refused before any episode
+    tasks, skipped = [], {}
+    for t in select_tasks(names):
+        try:
+            controller.world(t)
+            tasks.append(t)
+        except BenchmarkError as exc:
+            if names != "all":
+                raise
+            skipped[t.id] = str(exc)
+    identity = out / "controller.json"
+    if identity.exists() and json.loads(identity.read_text())["controller"] != spec:
+        raise BenchmarkError(f"{out} holds the score of {json.loads(identity.read_text())['controller']}; "
+                             "use another --out")  # fmt: skip
+    jobs = [(controller, t.id, u) for t in tasks for u in units(t) if not (out / t.id / f"{u}.csv").exists()]
+    return BenchmarkPlan(controller, tasks, skipped, out, jobs)
+
+
+def run_benchmark(
+    plan: BenchmarkPlan, workers: int = 1, on_done: Callable[[int, Any], None] | None = None
+) -> dict[str, Any]:
+    """Score the plan's units (each written as it finishes), then write score_card.json and .md; returns the card."""
+    out, spec, kind = plan.out, plan.controller.spec, plan.controller.kind
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "controller.json", json.dumps({"controller": spec, "kind": kind}) + "\n")
+
+    def save(i: int, rows: list[dict[str, Any]]) -> None:
+        _, task_id, unit = plan.jobs[i]
+        (out / task_id).mkdir(exist_ok=True)
+        atomic_write_csv(out / task_id / f"{unit}.csv", rows, UNIT_FIELDS)
+        if on_done is not None:
+            on_done(i, rows)
+
+    map_in_processes(score_unit, plan.jobs, workers, save)
+    cards = []
+    for t in plan.tasks:
+        rows = [r for u in units(t) for r in csv.DictReader((out / t.id / f"{u}.csv").open())]
+        cards.append(task_card(t, rows, plan.controller.trained_on(t)))
+    card = {"controller": spec, "kind": kind, "package_version": __version__, "tasks": cards,
+            "not_applicable": plan.not_applicable}  # fmt: skip
+    atomic_write_text(out / "score_card.json", json.dumps(card, indent=1) + "\n")
+    atomic_write_text(out / "score_card.md", card_markdown(card))
+    return card

@@ -1,0 +1,195 @@
+"""The benchmark tasks (prosthetic_grasp/tasks.py) and the scorer (`prosthetic-grasp benchmark`)."""
+
+import csv
+import json
+from dataclasses import fields
+from pathlib import Path
+
+import gymnasium as gym
+import pytest
+
+import prosthetic_grasp  # noqa: F401 - registers the tasks
+from prosthetic_grasp import tasks as task_registry
+from prosthetic_grasp.cli import main
+from prosthetic_grasp.experiments.studies.benchmark import ORACLE_DIR, Controller, score_unit
+from prosthetic_grasp.experiments.studies.solvability import GRASP_POINT_SEED, reach_outcomes, read_table
+from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, member_index
+from prosthetic_grasp.tasks import TASKS, Task, task
+
+PINNED = json.loads((Path(__file__).parent / "data" / "tasks.json").read_text())
+
+
+def definition(t: Task) -> dict:
+    options = t.env_options()
+    return {"options": json.loads(json.dumps({f.name: getattr(options, f.name) for f in fields(options)})),
+            "split": t.split, "train": list(t.train), "held_out": list(t.held_out), "episodes": t.episodes,
+            "seed": t.seed, "interval": t.interval, "oracle": t.oracle}  # fmt: skip
+
+
+@pytest.mark.parametrize("task_id", sorted(PINNED))
+def test_a_released_task_never_changes(task_id):
+    """A changed default that moves a task must become a new version (keep this one, add -v2)."""
+    assert task_id in TASKS, f"{task_id} was released and must stay registered"
+    now, pinned = definition(TASKS[task_id]), PINNED[task_id]
+    changed = {k: (pinned["options"][k], v) for k, v in now["options"].items() if pinned["options"].get(k) != v}
+    assert not changed, f"{task_id} changed {changed}: register a new version instead"
+    assert {k: v for k, v in now.items() if k != "options"} == {k: v for k, v in pinned.items() if k != "options"}
+
+
+def test_every_task_is_a_gymnasium_id_and_v0_stays_the_papers_world():
+    for task_id, t in TASKS.items():
+        assert gym.spec(task_id).kwargs == t.options
+    assert "ProstheticGrasp-v0" in gym.registry and TASKS["ProstheticGrasp-Paper-v1"].options == {}
+    env = gym.make("ProstheticGrasp-Prosthesis-v1")
+    assert env.unwrapped.options == TASKS["ProstheticGrasp-Prosthesis-v1"].env_options()
+    env.close()
+    assert task("reach").id == "ProstheticGrasp-Reach-v1" and task("Paper-Camera-v1").env_options().obs_set == "O6"
+    with pytest.raises(ValueError, match="unknown task 'cup'"):
+        task("cup")
+
+
+def test_the_ycb_task_holds_items_out_of_training():
+    from prosthetic_grasp.env.objects import YCB_ITEMS
+
+    t = TASKS["ProstheticGrasp-YCB-v1"]
+    assert set(t.held_out).isdisjoint(t.train) and sorted((*t.train, *t.held_out)) == sorted(YCB_ITEMS)
+
+
+def test_importing_the_package_stays_light():
+    """The runtime imports the package on a controller: registering the tasks must not bring in MuJoCo."""
+    import subprocess
+    import sys
+
+    code = "import sys, prosthetic_grasp; print('mujoco' in sys.modules, 'torch' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.split() == ["False",
+                                                                                                          "False"]
+
+
+@pytest.mark.parametrize("table, task_id", [("reach-v1.csv", "ProstheticGrasp-Reach-v1"),
+                                            ("prosthesis-v1.csv", "ProstheticGrasp-Prosthesis-v1")])
+def test_the_shipped_oracle_tables_are_what_the_family_does_now(table, task_id):
+    rows = read_table(ORACLE_DIR / table)
+    assert len(rows) == 512
+    i = 137  # one reach of subject 03, replayed: every one of the 48 members
+    world = TASKS[task_id].env_options()
+    assert reach_outcomes(world, rows[i]["reach"], GRASP_POINT_SEED + i)["successes"] == rows[i]["successes"]
+
+
+@pytest.mark.slow
+def test_a_reach_task_scores_each_reach_where_the_oracle_tried_it():
+    t = TASKS["ProstheticGrasp-Prosthesis-v1"]
+    rows = score_unit(Controller("reach"), t.id, "05")
+    oracle = {r["reach"]: r for r in read_table(ORACLE_DIR / t.oracle)}
+    member = member_index(EXPERT_PRESETS["reach"])
+    assert len(rows) == 64
+    assert [r["success"] for r in rows] == [int(oracle[r["episode"]]["successes"][member]) for r in rows]
+
+
+@pytest.fixture
+def tiny_task(monkeypatch):
+    """A 4-episode copy of the paper's world, so the scorer's own behaviour is tested in seconds."""
+    t = Task("ProstheticGrasp-Tiny-v1", "four episodes of the paper's world", episodes=4)
+    monkeypatch.setitem(TASKS, t.id, t)
+    monkeypatch.setattr("prosthetic_grasp.experiments.studies.benchmark.SEEDS_A_UNIT", 2)
+    return t
+
+
+def test_benchmark_scores_a_labs_callable_and_resumes(tiny_task, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    Path("lab_controller.py").write_text("import numpy as np\n\ndef keep_open(obs):\n    return -np.ones(1)\n")
+    argv = ["benchmark", "lab_controller:keep_open", "--tasks", "Tiny", "--out", "card"]
+    assert main(argv) == 0
+    card = json.loads(Path("card/score_card.json").read_text())
+    (entry,) = card["tasks"]
+    assert card["kind"] == "callable" and entry["task"] == tiny_task.id and entry["version"] == 1
+    assert entry["n"] == 4 and entry["successes"] == 0 and sum(entry["failures"].values()) == 4
+    assert set(entry["units"]) == {"seeds-000", "seeds-002"} and entry["oracle"] is None
+    assert "| ProstheticGrasp-Tiny-v1 | 0.0 % [0.0, 49.0] (0/4) |" in capsys.readouterr().out
+    units = {p: p.stat().st_mtime_ns for p in Path("card").rglob("seeds-*.csv")}
+    Path("card", tiny_task.id, "seeds-002.csv").unlink()  # as if stopped before that unit
+    assert main(argv) == 0
+    assert [p for p in Path("card").rglob("seeds-*.csv") if units.get(p) == p.stat().st_mtime_ns] == [
+        Path("card", tiny_task.id, "seeds-000.csv")]  # fmt: skip
+    with Path("card", tiny_task.id, "seeds-002.csv").open() as f:
+        assert len(list(csv.DictReader(f))) == 2
+
+
+def test_benchmark_scores_an_expert(tiny_task, tmp_path):
+    assert main(["benchmark", "paper", "--tasks", "Tiny", "--out", str(tmp_path / "card")]) == 0
+    assert json.loads((tmp_path / "card" / "score_card.json").read_text())["tasks"][0]["successes"] == 4
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["paper", "--tasks", "cup"], "unknown task 'cup'"),
+    (["no_such_module:act"], "cannot import act from no_such_module"),
+    (["gripper"], "neither a run directory"),
+])  # fmt: skip
+def test_benchmark_refuses_what_it_cannot_score_in_one_line(tiny_task, tmp_path, capsys, argv, message):
+    assert main(["benchmark", *argv, "--out", str(tmp_path / "card")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "card" / "score_card.json").exists()
+
+
+def test_an_out_folder_holds_one_controllers_score(tiny_task, tmp_path, capsys):
+    out = str(tmp_path / "card")
+    assert main(["benchmark", "paper", "--tasks", "Tiny", "--out", out]) == 0
+    assert main(["benchmark", "reach", "--tasks", "Tiny", "--out", out]) == 2
+    assert "holds the score of paper; use another --out" in capsys.readouterr().err
+
+
+def test_the_prosthesis_tasks_are_the_prosthesis_world_of_their_release():
+    from prosthetic_grasp.env.options import WORLDS
+
+    assert TASKS["ProstheticGrasp-Prosthesis-v1"].options == WORLDS["prosthesis"]  # until the named world moves on
+    assert task_registry.REACH_SEED == GRASP_POINT_SEED
+
+
+def test_a_trained_run_and_its_onnx_export_score_alike(tiny_task, tmp_path, capsys, monkeypatch):
+    import torch
+
+    from prosthetic_grasp.agent.networks import TanhGaussianPolicy
+    from prosthetic_grasp.agent.normalization import ObservationNormalizer
+    from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+    from prosthetic_grasp.experiments.training.config import make_config
+    from prosthetic_grasp.experiments.training.trained_policy import policy_payload
+
+    camera = TASKS["ProstheticGrasp-Paper-Camera-v1"]
+    two = {tiny_task.id: tiny_task, camera.id: camera}
+    monkeypatch.setattr("prosthetic_grasp.experiments.studies.benchmark.TASKS", two)
+    torch.manual_seed(0)
+    run = tmp_path / "run"
+    run.mkdir()
+    size = ProstheticGraspEnv().observation_space.shape[0]
+    policy = TanhGaussianPolicy(size, 1, hidden=32, layers=2)
+    for p in policy.parameters():
+        p.data.normal_(0.0, 0.3)
+    config = make_config(hidden=32).as_dict()
+    torch.save(policy_payload(policy.state_dict(), ObservationNormalizer(size), config), run / "policy.pt")
+    assert main(["export", str(run), "--format", "onnx", "--out", str(tmp_path / "p.onnx")]) == 0
+    episodes = []
+    for i, controller in enumerate((str(run), str(tmp_path / "p.onnx"))):
+        assert main(["benchmark", controller, "--tasks", "all", "--out", str(tmp_path / f"card{i}")]) == 0
+        card = json.loads((tmp_path / f"card{i}" / "score_card.json").read_text())
+        assert [t["task"] for t in card["tasks"]] == [tiny_task.id] and camera.id in card["not_applicable"]
+        unit_files = sorted((tmp_path / f"card{i}" / tiny_task.id).glob("*.csv"))
+        episodes.append([(r["success"], r["outcome"]) for f in unit_files for r in csv.DictReader(f.open())])
+    assert episodes[0] == episodes[1] and len(episodes[0]) == 4
+    capsys.readouterr()
+    # Named, a task the controller cannot take is refused.
+    assert main(["benchmark", str(run), "--tasks", "Paper-Camera", "--out", str(tmp_path / "x")]) == 2
+    assert "is a palm-camera task" in capsys.readouterr().err
+
+
+def test_the_card_says_which_subjects_a_run_trained_on():
+    from prosthetic_grasp.experiments.studies.benchmark import task_card
+
+    t = TASKS["ProstheticGrasp-Reach-v1"]
+    rows = [{"unit": u, "episode": f"{u}_fl_0{i}", "success": s, "outcome": "success" if s else "knocked over"}
+            for u, s in (("01", 1), ("02", 0)) for i in (1, 2)]  # fmt: skip
+    card = task_card(t, rows, trained_on={"01"})
+    assert card["units"]["02"]["held_out"] and not card["units"]["01"]["held_out"]
+    assert card["held_out"]["rate"] == 0.0 and card["trained_on"]["rate"] == 1.0 and card["trained_on_units"] == ["01"]
+    assert card["failures"]["knocked over"] == 2 and card["oracle"]["n"] == 4
+    everyone = task_card(t, rows, trained_on=set())  # an expert: every subject is held out
+    assert all(u["held_out"] for u in everyone["units"].values()) and "held_out" not in everyone
