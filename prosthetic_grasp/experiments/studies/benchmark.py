@@ -97,6 +97,9 @@ class Controller:
     def world(self, t: Task) -> EnvOptions:
         """The task's world with the controller's observation; BenchmarkError when it cannot take the task."""
         world, wants = t.env_options(), self._input()
+        if self.kind == "expert" and world.obs_set == "O6":
+            raise BenchmarkError(f"{t.id} differs from its state task only in the image, which an expert does not "
+                                 "read: score the state task")  # fmt: skip
         if wants.get("hand", world.hand) != world.hand:
             raise BenchmarkError(f"{t.id} fixes hand={world.hand}; {self.spec} was trained with hand={wants['hand']}")
         camera = (wants.get("obs_set", world.obs_set) == "O6", world.obs_set == "O6")
