@@ -193,3 +193,31 @@ def test_the_card_says_which_subjects_a_run_trained_on():
     assert card["failures"]["knocked over"] == 2 and card["oracle"]["n"] == 4
     everyone = task_card(t, rows, trained_on=set())  # an expert: every subject is held out
     assert all(u["held_out"] for u in everyone["units"].values()) and "held_out" not in everyone
+
+
+def test_a_leave_one_subject_out_study_is_scored_fold_by_fold(tmp_path, monkeypatch):
+    import shutil
+
+    from test_human_loso import ORIGINALS, TINY
+
+    lab = tmp_path / "lab"
+    (lab / "meta").mkdir(parents=True)
+    for name in ("01_fl_01", "02_nr_03"):
+        shutil.copy(ORIGINALS / f"{name}.json", lab)
+        shutil.copy(ORIGINALS / "meta" / f"{name}_meta.json", lab / "meta")
+    study = tmp_path / "loso"
+    assert main(["experiment", "human-loso", "--reaches", str(lab), "--seeds", "1", "--workers", "1", *TINY,
+                 "--out", str(study)]) == 0  # fmt: skip
+    t = Task("ProstheticGrasp-TinyReach-v1", "two recorded reaches", {"transport": "human",
+             "reach_ids": "01_fl_01,02_nr_03"}, split="subjects", seed=task_registry.REACH_SEED,
+             oracle="reach-v1.csv")  # fmt: skip
+    monkeypatch.setitem(TASKS, t.id, t)
+    monkeypatch.setattr("prosthetic_grasp.experiments.studies.benchmark.TASKS", {t.id: t})
+    out = tmp_path / "card"
+    assert main(["benchmark", str(study), "--tasks", "all", "--out", str(out)]) == 0
+    card = json.loads((out / "score_card.json").read_text())
+    assert card["kind"] == "human-loso study"
+    (entry,) = card["tasks"]
+    assert set(entry["units"]) == {"01", "02"} and all(u["held_out"] for u in entry["units"].values())
+    rows = [r for f in sorted((out / t.id).glob("*.csv")) for r in csv.DictReader(f.open())]
+    assert [(r["unit"], r["policy"]) for r in rows] == [("01", "holdout-01-seed0"), ("02", "holdout-02-seed0")]

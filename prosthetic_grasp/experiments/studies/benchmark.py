@@ -1,6 +1,8 @@
 """Score any controller on the registered tasks (`prosthetic-grasp benchmark`): a score card in JSON and Markdown.
 
-A controller is a run directory of `train` or `distill`, an ONNX file of `export`, a Python callable given as
+A controller is a run directory of `train` or `distill`, a `human-loso` experiment folder (each subject scored by
+the policies of the folds that held it out: the reach tasks' leave-one-subject-out protocol), an ONNX file of
+`export`, a Python callable given as
 `module:function` (observation in, action out: a lab's own controller, no training code of ours), or a built-in
 expert's name. Each task (prosthetic_grasp/tasks.py) is cut into units (a subject of a reach task, an item, or 25
 seeds of a world), each unit's episodes are written to `OUT/<task id>/<unit>.csv` as it finishes, and a unit
@@ -26,7 +28,7 @@ from prosthetic_grasp import __version__
 from prosthetic_grasp.env.options import POLICY_INPUT, EnvOptions
 from prosthetic_grasp.experiments.atomic_files import atomic_write_csv, atomic_write_text
 from prosthetic_grasp.experiments.rollout import OUTCOMES, Policy, run_episode
-from prosthetic_grasp.experiments.studies.human_loso import held_out_episodes
+from prosthetic_grasp.experiments.studies.human_loso import FOLD_PREFIX, held_out_episodes
 from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
 from prosthetic_grasp.experiments.studies.solvability import GRASP_POINT_SEED, read_table
 from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
@@ -34,7 +36,8 @@ from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, make_expert
 from prosthetic_grasp.tasks import REACH_SEED, TASKS, Task, task
 
 assert REACH_SEED == GRASP_POINT_SEED, "a reach task's episodes are the oracle's"
-UNIT_FIELDS = ("unit", "episode", "seed", "success", "outcome")
+UNIT_FIELDS = ("unit", "policy", "episode", "seed", "success", "outcome")
+"""A unit's rows: `policy` names the fold's trial for a human-loso study (empty otherwise)."""
 SEEDS_A_UNIT = 25
 EXPERTS: tuple[str, ...] = (*EXPERT_PRESETS, "object")
 ORACLE_DIR = Path(__file__).resolve().parents[2] / "env" / "assets" / "oracle"
@@ -52,6 +55,11 @@ class Controller:
 
     @property
     def kind(self) -> str:
+        if (Path(self.spec) / "sweep.json").is_file():
+            if json.loads((Path(self.spec) / "sweep.json").read_text()).get("experiment") != "human-loso":
+                raise BenchmarkError(f"{self.spec} is an experiment folder; the benchmark scores human-loso's folds, "
+                                     "or a run directory in it (trials/NAME)")  # fmt: skip
+            return "human-loso study"
         if Path(self.spec).is_dir():
             return "run directory"
         if self.spec.endswith(".onnx"):
@@ -63,12 +71,24 @@ class Controller:
         raise BenchmarkError(f"POLICY {self.spec!r} is neither a run directory, an .onnx file, module:function nor "
                              f"an expert ({', '.join(EXPERTS)})")  # fmt: skip
 
+    def fold_policies(self, subject: str) -> list[tuple[str, Path]]:
+        """A human-loso study's trained policies that held `subject` out: (trial name, run directory)."""
+        trials = sorted((Path(self.spec) / "trials").glob(f"{FOLD_PREFIX}{subject}-seed*"))
+        return [(t.name, t) for t in trials if (t / "policy.pt").is_file()]
+
     def _input(self) -> dict[str, Any]:
         """The observation options the controller reads (empty: it takes the task's)."""
-        if self.kind == "run directory":
+        if self.kind in ("run directory", "human-loso study"):
             from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
 
-            options = load_run_policy(self.spec).env_options
+            run = self.spec
+            if self.kind == "human-loso study":
+                found = sorted(Path(self.spec).glob(f"trials/{FOLD_PREFIX}*/policy.pt"))
+                if not found:
+                    raise BenchmarkError(f"{self.spec}: no trial of this study holds its policy.pt (a folder of "
+                                         "small files only?); score the folder the study trained in")  # fmt: skip
+                run = str(found[0].parent)
+            options = load_run_policy(run).env_options
             return {k: getattr(options, k) for k in (*POLICY_INPUT, "action_mode", "hand")}
         if self.kind == "onnx":
             from prosthetic_grasp.runtime import GraspController
@@ -84,7 +104,7 @@ class Controller:
         none for an expert or a lab's callable; None (unknown) for an ONNX file."""
         if self.kind == "onnx":
             return None
-        if self.kind != "run directory" or not t.split:
+        if self.kind != "run directory" or not t.split:  # a study: each subject scored by the folds that held it out
             return set()
         from prosthetic_grasp.env.objects import parse_objects
         from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
@@ -97,6 +117,8 @@ class Controller:
     def world(self, t: Task) -> EnvOptions:
         """The task's world with the controller's observation; BenchmarkError when it cannot take the task."""
         world, wants = t.env_options(), self._input()
+        if self.kind == "human-loso study" and t.split != "subjects":
+            raise BenchmarkError(f"{t.id} is not split by subject: a human-loso study scores on the reach tasks")
         if self.kind == "expert" and world.obs_set == "O6":
             raise BenchmarkError(f"{t.id} differs from its state task only in the image, which an expert does not "
                                  "read: score the state task")  # fmt: skip
@@ -169,10 +191,17 @@ def score_unit(controller: Controller, task_id: str, unit: str) -> list[dict[str
     """The episodes of one unit: rows of UNIT_FIELDS."""
     t = TASKS[task_id]
     world = controller.world(t)
-    policy = controller.policy(world)
-    if t.split == "subjects":
-        return [{"unit": unit, "episode": r["reach"], "seed": REACH_SEED, "success": r["success"],
-                 "outcome": r["outcome"]} for r in held_out_episodes(policy, world, unit)]  # fmt: skip
+    if controller.kind == "human-loso study":
+        from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
+
+        policies: list[tuple[str, Policy]] = [(n, load_run_policy(run)) for n, run in controller.fold_policies(unit)]
+    else:
+        policies = [("", controller.policy(world))]
+    if t.split == "subjects":  # (a study with no fold holding `unit` out gives no rows: the card leaves it out)
+        return [{"unit": unit, "policy": name, "episode": r["reach"], "seed": REACH_SEED, "success": r["success"],
+                 "outcome": r["outcome"]} for name, policy in policies
+                for r in held_out_episodes(policy, world, unit)]  # fmt: skip
+    ((_, policy),) = policies
     from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 
     if t.split == "objects":
@@ -184,7 +213,7 @@ def score_unit(controller: Controller, task_id: str, unit: str) -> list[dict[str
     rows = []
     for i, seed in enumerate(seeds):
         episode = run_episode(env, policy, seed)
-        rows.append({"unit": unit, "episode": i, "seed": seed, "success": int(episode.success),
+        rows.append({"unit": unit, "policy": "", "episode": i, "seed": seed, "success": int(episode.success),
                      "outcome": episode.outcome})  # fmt: skip
     env.close()
     return rows
