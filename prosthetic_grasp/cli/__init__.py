@@ -4,9 +4,10 @@ The work lives where it belongs (env/, expert/, experiments/); here, a mistake i
 one line on stderr and exit code 2. Flags of settings are made from their declarations (`flags.add_flags` over
 `EnvOptions`, `TrainConfig` and `DistillConfig`). One module per family of commands: `world` (rollout, demos,
 objects, hand, doctor), `train` (train, distill, export, clean), `evaluate` (evaluate, figure), `studies`
-(experiment, solvable) and `benchmark`; `common` holds what they share. Imports are at the top of each module,
-except those that bring in PyTorch, Ray, matplotlib or Minari (a second or more each, benchmarks/cli_startup.py):
-those are made inside the command that needs them, so `--help` and a refused flag stay instant.
+(experiment, solvable) and `benchmark` (benchmark, leaderboard); `common` holds what they share. Imports are at
+the top of each module, except those that bring in PyTorch, Ray, matplotlib or Minari (a second or more each,
+benchmarks/cli_startup.py): those are made inside the command that needs them, so `--help` and a refused flag
+stay instant.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import sys
 from collections.abc import Sequence
 
 from prosthetic_grasp import __version__
-from prosthetic_grasp.cli.benchmark import benchmark_parser
+from prosthetic_grasp.cli.benchmark import benchmark_parser, leaderboard_parser
 from prosthetic_grasp.cli.common import OneLineErrorParser, UsageError
 from prosthetic_grasp.cli.evaluate import evaluate_parser, figure_parser
 from prosthetic_grasp.cli.studies import experiment_parser, solvable_parser
@@ -36,7 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=OneLineErrorParser)
     for add in (rollout_parser, train_parser, evaluate_parser, experiment_parser, figure_parser, distill_parser,
                 export_parser, demos_parser, clean_parser, solvable_parser, hand_parser, objects_parser,
-                doctor_parser, benchmark_parser):  # fmt: skip
+                doctor_parser, benchmark_parser, leaderboard_parser):  # fmt: skip
         add(sub)
     return parser
 

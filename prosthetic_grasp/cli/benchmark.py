@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from prosthetic_grasp.cli.common import UsageError, check_workers, positive_int
+from prosthetic_grasp.cli.common import UsageError, check_file, check_workers, positive_int
 from prosthetic_grasp.tasks import TASKS
 
 
@@ -20,8 +20,28 @@ def benchmark_parser(sub: argparse._SubParsersAction) -> None:
                    "all: every task the controller can take")  # fmt: skip
     p.add_argument("--workers", type=positive_int, default=1, help="parallel units (a subject, an item, 25 seeds)")
     p.add_argument("--out", type=Path, default=None, help="score card folder (default runs/benchmark/<policy>)")
+    p.add_argument("--label", default="", help="the controller's name on a leaderboard (default: POLICY's name)")
     p.add_argument("--json", action="store_true", help="print the score card as JSON instead of Markdown")
     p.set_defaults(func=cmd_benchmark)
+
+
+def leaderboard_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("leaderboard", help="one Markdown leaderboard from benchmark score cards")
+    p.add_argument("cards", metavar="CARD_DIR", nargs="+", help="folders written by 'benchmark' (score_card.json)")
+    p.add_argument("--out", type=Path, default=Path("docs/leaderboard.md"), help="the Markdown file to write")
+    p.set_defaults(func=cmd_leaderboard)
+
+
+def cmd_leaderboard(args: argparse.Namespace) -> int:
+    from prosthetic_grasp.experiments.studies.leaderboard import LeaderboardError, write_leaderboard
+
+    check_file("--out", str(args.out), (".md",))
+    try:
+        write_leaderboard([Path(c) for c in args.cards], args.out)
+    except LeaderboardError as exc:
+        raise UsageError(str(exc)) from None
+    print(f"leaderboard: {args.out} ({len(args.cards)} score cards)")
+    return 0
 
 
 def cmd_benchmark(args: argparse.Namespace) -> int:
@@ -33,7 +53,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     name = Path(args.policy.rstrip("/")).name.replace(":", "-") or "policy"
     out = args.out or Path("runs/benchmark") / name
     try:
-        plan = plan_benchmark(args.policy, args.tasks, out)
+        plan = plan_benchmark(args.policy, args.tasks, out, args.label)
     except (BenchmarkError, FileNotFoundError, ValueError) as exc:
         raise UsageError(str(exc).splitlines()[0]) from None
     with tqdm(total=len(plan.jobs), unit="unit", desc="benchmark") as bar:

@@ -102,17 +102,19 @@ class ProstheticGraspEnv(gym.Env):
     is shifted by U(-`plane_offset`, `plane_offset`) in x and y (`info["world"]["grasp_point_offset"]`, m). See
     `env/reach_replay.py`.
 
-    `randomization` (a `DomainRandomization` or a dict of option -> (low, high)) varies the world at each
-    reset: object size, mass, friction and shape; the reach's duration, speed profile, sideways start
-    offset and tremor; observation noise and delay; actuator strength. All off by default (the paper's
-    world); see `env/randomization.py`. With observation noise or delay, the observation and the sensed
-    values in info (closure, distance, normalized_distance) are noisy and late alike; object_height,
-    lifted and is_success stay true. `info["world"]` at reset holds the draw.
+    `randomization` (a `DomainRandomization` or a dict of option -> (low, high)) varies the world at each reset: object
+    size, mass, friction and shape; the reach's duration, speed profile, sideways start offset and tremor; observation
+    noise and delay; actuator strength. All off by default (the paper's world); see `env/randomization.py`. With
+    observation noise or delay, the observation and the sensed values in info (closure, distance, normalized_distance)
+    are noisy and late alike; object_height, lifted and is_success stay true. `info["world"]` at reset holds the draw.
+    `objects` ("ycb" and/or item names; env/objects.py) replaces the cylinder by an item of the catalogue drawn at each
+    reset (cans, boxes, bottles, a mug, fruit, balls at their published sizes and masses; boxes and mugs at any yaw);
+    `info["world"]["object"]` names it. `carry="compliant"` (env/carry.py) carries the hand through a human arm's
+    stiffness, damping and force limits about the wrist pose instead of the paper's rigid weld.
 
-    `objects` ("ycb" and/or item names; env/objects.py) replaces the cylinder by an item of the catalogue drawn
-    at each reset (cans, boxes, bottles, a mug, fruit, balls at their published sizes and masses; boxes and mugs
-    at any yaw); `info["world"]["object"]` names it. `carry="compliant"` (env/carry.py) carries the hand through
-    a human arm's stiffness, damping and force limits about the wrist pose instead of the paper's rigid weld.
+    ## Version history
+    v0 (0.1 on): the one version; its defaults are the paper's world. The benchmark's tasks fix worlds of it under
+    ids of their own, each versioned (prosthetic_grasp/tasks.py; the v1 tasks since 2026-12-24).
 
     ## Episode End
     Terminated when the object's centre of mass drops `drop_tolerance` (0.5 cm) below rest (it was

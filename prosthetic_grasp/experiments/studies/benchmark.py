@@ -232,6 +232,14 @@ def _oracle(t: Task, rows: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
     return _rate(solvable)
 
 
+def _solvable(t: Task, rows: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
+    """Success on the reaches some scripted variant grasps (the terms of the authors' follow-up's 75 %)."""
+    if not t.oracle:
+        return None
+    table = {r["reach"]: r for r in read_table(ORACLE_DIR / t.oracle)}
+    return _rate([r for r in rows if table[r["episode"]]["solvable"]])
+
+
 def task_card(t: Task, rows: Sequence[dict[str, Any]], trained_on: set[str] | None = None) -> dict[str, Any]:
     """One task's part of the score card; `trained_on`: the units the controller trained on (None: unknown).
 
@@ -246,6 +254,7 @@ def task_card(t: Task, rows: Sequence[dict[str, Any]], trained_on: set[str] | No
         "failures": {o: outcomes.get(o, 0) for o in OUTCOMES[1:]},
         "units": {u: {**_rate(rs), "held_out": _held_out(t, u, trained_on)} for u, rs in by_unit.items()},
         "oracle": _oracle(t, rows),
+        "solvable": _solvable(t, rows),
         "trained_on_units": None if trained_on is None else sorted(trained_on & set(by_unit)),
     }  # fmt: skip
     held = {u for u in by_unit if card["units"][u]["held_out"]}
@@ -268,7 +277,7 @@ def _pct(entry: dict[str, Any]) -> str:
 
 def card_markdown(card: dict[str, Any]) -> str:
     interval = card["tasks"][0]["interval"] if card["tasks"] else ""
-    lines = [f"# Score card: {card['controller']} ({card['kind']})", "",
+    lines = [f"# Score card: {card['label']} ({card['kind']}: {card['controller']})", "",
              f"prosthetic-grasp {card['package_version']}; {interval}", "",
              "| task | success | oracle bound | knocked over / never lifted / dropped |",
              "|---|---|---|---|"]  # fmt: skip
@@ -309,9 +318,10 @@ class BenchmarkPlan:
     not_applicable: dict[str, str]
     out: Path
     jobs: list[tuple[Controller, str, str]]
+    label: str  # how a leaderboard names the controller
 
 
-def plan_benchmark(spec: str, names: str, out: Path) -> BenchmarkPlan:
+def plan_benchmark(spec: str, names: str, out: Path, label: str = "") -> BenchmarkPlan:
     """Check a request and list its units not yet scored in `out`; writes nothing.
 
     Raises BenchmarkError: an unknown task or controller, a named task the controller cannot take, or an `out`
@@ -333,7 +343,7 @@ def plan_benchmark(spec: str, names: str, out: Path) -> BenchmarkPlan:
         raise BenchmarkError(f"{out} holds the score of {json.loads(identity.read_text())['controller']}; "
                              "use another --out")  # fmt: skip
     jobs = [(controller, t.id, u) for t in tasks for u in units(t) if not (out / t.id / f"{u}.csv").exists()]
-    return BenchmarkPlan(controller, tasks, skipped, out, jobs)
+    return BenchmarkPlan(controller, tasks, skipped, out, jobs, label or Path(spec.rstrip("/")).name)
 
 
 def run_benchmark(
@@ -356,7 +366,7 @@ def run_benchmark(
     for t in plan.tasks:
         rows = [r for u in units(t) for r in csv.DictReader((out / t.id / f"{u}.csv").open())]
         cards.append(task_card(t, rows, plan.controller.trained_on(t)))
-    card = {"controller": spec, "kind": kind, "package_version": __version__, "tasks": cards,
+    card = {"controller": spec, "label": plan.label, "kind": kind, "package_version": __version__, "tasks": cards,
             "not_applicable": plan.not_applicable}  # fmt: skip
     atomic_write_text(out / "score_card.json", json.dumps(card, indent=1) + "\n")
     atomic_write_text(out / "score_card.md", card_markdown(card))

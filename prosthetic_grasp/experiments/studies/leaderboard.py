@@ -1,0 +1,89 @@
+"""A leaderboard from benchmark score cards (`prosthetic-grasp leaderboard CARD_DIR... --out docs/leaderboard.md`).
+
+One table per task, the controllers by success, each with its 95 % interval, its success on solvable reaches
+(reach tasks), on held-out items or subjects where the card has them, and its failures; then the task's oracle
+bound, and on the real-reach task the authors' published figure with its conditions. Nothing is typed by hand:
+the page is written from the cards, and tests/test_leaderboard.py checks that docs/leaderboard.md is what this
+module writes from docs/data/benchmark/.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from prosthetic_grasp.experiments.atomic_files import atomic_write_text
+from prosthetic_grasp.tasks import TASKS
+
+PUBLISHED: dict[str, tuple[str, str]] = {
+    "ProstheticGrasp-Reach-v1": (
+        "75 %",
+        "the authors' follow-up (DEXTRON), best reported: their own hand model, their time scaling (recorded time "
+        "x 2.5 + 0.5 s + noise) and success counted only on settings some member of their scripted family solves; "
+        "compare with this table's 'on solvable reaches' column",
+    ),
+}
+"""Published figures shown beside a task's table, with the conditions under which they were measured."""
+
+
+class LeaderboardError(ValueError):
+    """A card folder that cannot be read, in one line."""
+
+
+def read_cards(folders: list[Path]) -> list[dict[str, Any]]:
+    cards = []
+    for folder in folders:
+        path = folder / "score_card.json"
+        if not path.is_file():
+            raise LeaderboardError(f"{folder}: no score_card.json; write it with 'prosthetic-grasp benchmark'")
+        cards.append(json.loads(path.read_text()))
+    return cards
+
+
+def _pct(entry: dict[str, Any] | None, bounds: bool = True) -> str:
+    if not entry or not entry["n"]:
+        return ""
+    lo, hi = entry["ci95"]
+    return f"{100 * entry['rate']:.1f} %" + (f" [{100 * lo:.1f}, {100 * hi:.1f}]" if bounds else "")
+
+
+def leaderboard_markdown(cards: list[dict[str, Any]]) -> str:
+    """The page: a table per task (in the registry's order) of every card that scored it."""
+    versions = sorted({c["package_version"] for c in cards})
+    lines = ["# Leaderboard", "",
+             "Written by `prosthetic-grasp leaderboard docs/data/benchmark/* --out docs/leaderboard.md` from the "
+             "score cards of `prosthetic-grasp benchmark` (docs/benchmark.md); do not edit it by hand. "
+             f"Package version(s) of the cards: {', '.join(versions)}. 95 % Wilson intervals.", ""]  # fmt: skip
+    for task_id, t in TASKS.items():
+        entries = [(c, e) for c in cards for e in c["tasks"] if e["task"] == task_id]
+        if not entries:
+            continue
+        entries.sort(key=lambda ce: -ce[1]["rate"])
+        reach = t.split == "subjects"
+        lines += [f"## {task_id}", "", f"{t.summary}.", ""]
+        head = ["controller", "kind", "success", "episodes"] + (["on solvable reaches"] if reach else []) + [
+            "held out", "knocked over / never lifted / dropped"]  # fmt: skip
+        lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for card, e in entries:
+            f = e["failures"]
+            held = _pct(e.get("held_out")) or ("all" if any(u["held_out"] for u in e["units"].values()) else "-")
+            row = [card.get("label", card["controller"]), card["kind"], _pct(e), str(e["n"])]
+            row += [_pct(e.get("solvable"))] if reach else []
+            row += [held, f"{f['knocked over']} / {f['never lifted']} / {f['lifted, then dropped']}"]
+            lines.append("| " + " | ".join(row) + " |")
+        oracle = next((e["oracle"] for _, e in entries if e.get("oracle")), None)
+        if oracle:
+            lines += ["", "Oracle bound (on each reach the best of the 48 scripted variants, from the table shipped "
+                      f"with the task): {_pct(oracle, bounds=False)}."]  # fmt: skip
+        if task_id in PUBLISHED:
+            figure, conditions = PUBLISHED[task_id]
+            lines += ["", f"Published: **{figure}**, {conditions}."]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def write_leaderboard(folders: list[Path], out: Path) -> str:
+    text = leaderboard_markdown(read_cards(folders))
+    atomic_write_text(out, text)
+    return text
