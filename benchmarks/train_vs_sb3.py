@@ -8,6 +8,9 @@ users do, the expert's transitions go into its replay buffer: one expert step pe
     python benchmarks/train_vs_sb3.py [--frames 4000] [--rounds 1]
     python benchmarks/train_vs_sb3.py --to-target 100000 --test-every 2000   # SB3's wall-clock to 95 % success
     python benchmarks/train_vs_sb3.py --to-target 100000 --test-every 2000 --seeds 0 1 2 --preset fast
+    # peers at our sizes, and CrossQ (pip install sb3-contrib):
+    python benchmarks/train_vs_sb3.py --to-target 100000 --test-every 2000 --seeds 70 71 72 73 74 \
+        --peers sb3-h128 crossq-h128 --out runs/vs-peers
 
 With --seeds, each seed runs SB3 and our run of --preset (a setting of benchmarks/learning.py: a preset, or one
 of its ablations) side by side, one per core, seed after seed, and prints both learners' frames and minutes to
@@ -47,16 +50,36 @@ def ours(frames: int) -> float:
         return frames / (time.perf_counter() - t0)
 
 
-def sb3(frames: int, test_every: int = 0, final_episodes: int = 0, seed: int = 0) -> float:
-    """SB3's agent frames per second; with `test_every`, also tests like ours and stops at 95 % success."""
+PEERS: dict[str, tuple[str, int]] = {
+    "sb3": ("sac", 256),  # SB3 SAC at its usual 2 x 256 (the runs before 2026-12-24)
+    "sb3-h128": ("sac", 128),  # at the fast preset's 2 x 128
+    "crossq-h128": ("crossq", 128),  # sb3-contrib CrossQ (batch renormalization, no target networks), 2 x 128
+    "crossq": ("crossq", 0),  # CrossQ at its own defaults (actor 2 x 256, critic 2 x 1024)
+}
+"""The peers --peers may name: (algorithm, hidden units per layer; 0 for the library's default)."""
+
+
+def make_peer(peer: str, env: ProstheticGraspEnv, seed: int):  # noqa: ANN201 - an SB3 model
+    algo, hidden = PEERS[peer]
+    common = dict(learning_rate=3e-4, buffer_size=1_000_000, batch_size=128, gamma=0.99, train_freq=1,
+                  gradient_steps=1, learning_starts=1000, device="cpu", seed=seed)  # fmt: skip
+    kwargs = {"net_arch": [hidden, hidden]} if hidden else {}
+    if algo == "crossq":
+        from sb3_contrib import CrossQ  # pip install sb3-contrib (the SB3 release's own)
+
+        return CrossQ("MlpPolicy", env, policy_kwargs=kwargs, **common)
     from stable_baselines3 import SAC as SB3SAC
+
+    return SB3SAC("MlpPolicy", env, tau=0.01, policy_kwargs=kwargs, **common)
+
+
+def sb3(frames: int, test_every: int = 0, final_episodes: int = 0, seed: int = 0, peer: str = "sb3") -> float:
+    """A peer's agent frames per second; with `test_every`, also tests like ours and stops at 95 % success."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     env, expert_env = ProstheticGraspEnv(), ProstheticGraspEnv()
     expert = ScriptedExpert()
-    model = SB3SAC("MlpPolicy", env, learning_rate=3e-4, buffer_size=1_000_000, batch_size=128, tau=0.01,
-                   gamma=0.99, train_freq=1, gradient_steps=1, learning_starts=1000,
-                   policy_kwargs={"net_arch": [256, 256]}, device="cpu", seed=seed)  # fmt: skip
+    model = make_peer(peer, env, seed)
     obs, info = expert_env.reset(seed=seed + 1)
     state = {"obs": obs, "info": info}
 
@@ -75,7 +98,8 @@ def sb3(frames: int, test_every: int = 0, final_episodes: int = 0, seed: int = 0
             if test_every and self.num_timesteps % test_every == 0:
                 success = test(lambda o: self.model.predict(o, deterministic=True)[0])
                 minutes = (time.perf_counter() - t0) / 60
-                print(f"SB3 at {self.num_timesteps} frames, {minutes:.1f} min: test success {success:.0%}", flush=True)
+                print(f"{peer} at {self.num_timesteps} frames, {minutes:.1f} min: test success {success:.0%}",
+                      flush=True)
                 if success >= 0.95:
                     reached.update(frames=self.num_timesteps, minutes=round(minutes, 2))
                     return False
@@ -110,8 +134,8 @@ def sb3(frames: int, test_every: int = 0, final_episodes: int = 0, seed: int = 0
                 o, _, term, trunc, info = test_env.step(model.predict(o, deterministic=True)[0])
                 done = term or trunc
             wins.append(info["is_success"])
-        print(f"SB3's policy at that point on {final_episodes} fresh episodes: {np.mean(wins):.0%} success")
-        result = {"learner": "sb3", "seed": seed, "frames_to_target": reached.get("frames"),
+        print(f"{peer}'s policy at that point on {final_episodes} fresh episodes: {np.mean(wins):.0%} success")
+        result = {"learner": peer, "seed": seed, "frames_to_target": reached.get("frames"),
                   "minutes_to_target": reached.get("minutes"), "fresh_success": float(np.mean(wins))}  # fmt: skip
         print("result: " + json.dumps(result), flush=True)
     return fps
@@ -127,12 +151,13 @@ def ours_to_target(setting: str, seed: int, out: Path) -> dict:
             "fresh_success": learning.evaluate(run_dir, 100)["success_rate"]}  # fmt: skip
 
 
-def sb3_to_target(frames: int, test_every: int, seed: int, out: Path) -> dict:
-    """SB3 to 95 % in a process of its own (its result line kept in out/sb3-seed{seed}.json: run again to reuse)."""
-    saved = out / f"sb3-seed{seed}.json"
+def sb3_to_target(frames: int, test_every: int, seed: int, out: Path, peer: str = "sb3") -> dict:
+    """A peer to 95 % in a process of its own (its result line kept in out/{peer}-seed{seed}.json: run again to
+    reuse)."""
+    saved = out / f"{peer}-seed{seed}.json"
     if not saved.exists():
         cmd = [sys.executable, __file__, "--to-target", str(frames), "--test-every", str(test_every),
-               "--seed", str(seed)]  # fmt: skip
+               "--seed", str(seed), "--peers", peer]  # fmt: skip
         lines = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout.splitlines()
         saved.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_text(saved, next(line for line in lines if line.startswith("result: "))[len("result: "):])
@@ -145,12 +170,13 @@ def compare_seeds(args: argparse.Namespace) -> None:
 
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
-    for seed in args.seeds:
+    for seed in args.seeds:  # every learner of a seed on the two cores, two at a time, then the next seed
         with ThreadPoolExecutor(2) as pool:
-            theirs = pool.submit(sb3_to_target, args.to_target, args.test_every, seed, args.out)
-            mine = pool.submit(ours_to_target, args.preset, seed, args.out)
-            rows += [theirs.result(), mine.result()]
-        print(json.dumps(rows[-2]), json.dumps(rows[-1]), sep="\n", flush=True)
+            jobs = [pool.submit(sb3_to_target, args.to_target, args.test_every, seed, args.out, peer)
+                    for peer in args.peers]  # fmt: skip
+            jobs.append(pool.submit(ours_to_target, args.preset, seed, args.out))
+            rows += [j.result() for j in jobs]
+        print(*(json.dumps(r) for r in rows[-len(jobs):]), sep="\n", flush=True)
     print(f"machine: {describe_machine()}, torch threads 1")
     print("command: python benchmarks/train_vs_sb3.py " + " ".join(sys.argv[1:]))
     medians = {}
@@ -162,8 +188,13 @@ def compare_seeds(args: argparse.Namespace) -> None:
         medians[learner] = float(np.median(reached)) if len(reached) == len(minutes) else float("nan")
         print(f"{learner}: 95 % on {len(reached)}/{len(minutes)} seeds; frames {frames}; minutes {minutes} "
               f"(median {medians[learner]:.2f}); fresh success {[r['fresh_success'] for r in mine_rows]}")  # fmt: skip
-    sb3_median, ours_median = medians["sb3"], medians[f"ours ({args.preset})"]
-    print(f"time to 95 %, median SB3 / median ours: {sb3_median / ours_median:.2f}x (target >= 4x)")
+    ours_median = medians[f"ours ({args.preset})"]
+    best = min(args.peers, key=lambda peer: medians[peer] if medians[peer] == medians[peer] else float("inf"))
+    for peer in args.peers:
+        print(f"time to 95 %, median {peer} / median ours: {medians[peer] / ours_median:.2f}x")
+    print(f"against the best peer ({best}): {medians[best] / ours_median:.2f}x (target >= 3x)")
+    summary = {"command": sys.argv[1:], "machine": describe_machine(), "rows": rows, "medians": medians}
+    atomic_write_text(args.out / "summary.json", json.dumps(summary, indent=1) + "\n")
 
 
 def main() -> None:
@@ -178,6 +209,8 @@ def main() -> None:
     p.add_argument("--preset", default="fast", choices=list(learning.SETTINGS),
                    help="with --seeds: our run, a setting of benchmarks/learning.py (a preset or an ablation)")
     p.add_argument("--out", type=Path, default=Path("runs/benchmark-vs-sb3"), help="with --seeds: where runs go")
+    p.add_argument("--peers", nargs="+", default=["sb3"], choices=list(PEERS),
+                   help="with --to-target: the peers (sb3: SAC 2 x 256; sb3-h128; crossq-h128; crossq: its defaults)")
     args = p.parse_args()
     torch.set_num_threads(1)
     if args.to_target and args.seeds:
@@ -186,8 +219,9 @@ def main() -> None:
     if args.to_target:
         print(f"machine: {describe_machine()}, torch threads 1")
         print("command: python benchmarks/train_vs_sb3.py " + " ".join(sys.argv[1:]))
-        fps = sb3(args.to_target, test_every=args.test_every, final_episodes=100, seed=args.seed)
-        print(f"SB3 stopped; {fps:.1f} agent frames/s")
+        (peer,) = args.peers
+        fps = sb3(args.to_target, test_every=args.test_every, final_episodes=100, seed=args.seed, peer=peer)
+        print(f"{peer} stopped; {fps:.1f} agent frames/s")
         return
     fps_sb3 = fps_ours = 0.0
     for _ in range(args.rounds):
