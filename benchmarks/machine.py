@@ -32,3 +32,18 @@ def save_record(path: str, command: str, **fields: object) -> None:
     record = {"command": command, "date": datetime.date.today().isoformat(), "machine": describe_machine(), **fields}
     atomic_write_text(out, json.dumps(record, indent=1) + "\n")
     print(f"wrote {out}")
+
+
+def gemm_rate(rows: int, width: int, calls: int = 4000) -> float:
+    """Float32 FLOP/s of one PyTorch (rows, width) @ (width, width) product on this thread, dispatch included."""
+    import time
+
+    import torch
+
+    a, b = torch.randn(rows, width), torch.randn(width, width)
+    for _ in range(50):
+        a @ b
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        a @ b
+    return calls * 2 * rows * width * width / (time.perf_counter() - t0)

@@ -25,7 +25,7 @@ from prosthetic_grasp.experiments.training.config import bf16_supported, make_co
 from prosthetic_grasp.experiments.training.trainer import sac_settings
 
 sys.path.insert(0, str(Path(__file__).parent))
-from machine import describe_machine  # noqa: E402
+from machine import describe_machine, gemm_rate  # noqa: E402
 
 N_OBS, N_ACT, BATCH = 52, 1, 128
 
@@ -92,14 +92,7 @@ def matmul_limit(steps: int) -> tuple[float, float]:
     fwd = lambda n_in, n_out: 2 * BATCH * (n_in * h + h * h + h * n_out)  # noqa: E731
     # forward + backward (2x forward) for V, Q(s,a), Q(s,pi), policy; forward only for the target V.
     flops = 3 * (fwd(N_OBS, 1) + 2 * fwd(N_OBS + N_ACT, 1) + fwd(N_OBS, 2 * N_ACT)) + fwd(N_OBS, 1)
-    a, b = torch.randn(BATCH, h), torch.randn(h, h)
-    for _ in range(50):
-        a @ b
-    n = 4000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        a @ b
-    gflops = n * 2 * BATCH * h * h / (time.perf_counter() - t0) / 1e9
+    gflops = gemm_rate(BATCH, h) / 1e9
     return flops, gflops * 1e9 / flops
 
 

@@ -42,7 +42,7 @@ from prosthetic_grasp.experiments.training.config import make_config
 from prosthetic_grasp.experiments.training.trainer import sac_settings
 
 sys.path.insert(0, str(Path(__file__).parent))
-from machine import describe_machine  # noqa: E402
+from machine import describe_machine, gemm_rate  # noqa: E402
 
 N_OBS, N_ACT, BATCH = 52, 1, 128
 COMPILE_MODES = ("default", "reduce-overhead", "max-autotune-no-cudagraphs")
@@ -215,15 +215,7 @@ def matmul_limit(hidden: int) -> float:
     fwd = lambda n_in, n_out: 2 * BATCH * (n_in * hidden + hidden * hidden + hidden * n_out)  # noqa: E731
     v, q, pi = fwd(N_OBS, 1), fwd(N_OBS + N_ACT, 1), fwd(N_OBS, 2 * N_ACT)
     flops = 3 * (v + 2 * q + pi) + 2 * 2 * q + v
-    a, b = torch.randn(BATCH, hidden), torch.randn(hidden, hidden)
-    for _ in range(50):
-        a @ b
-    n = 4000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        a @ b
-    gemm = n * 2 * BATCH * hidden * hidden / (time.perf_counter() - t0)
-    return gemm / flops
+    return gemm_rate(BATCH, hidden) / flops
 
 
 def main() -> None:
