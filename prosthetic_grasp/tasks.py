@@ -8,7 +8,7 @@ A task's definition never changes once released: a change is a new version, and 
 would move a released task fails the tests instead of passing silently.
 
 Version history:
-- v1 (2026-12-24, package 0.4.0): Paper, Reach, Prosthesis, YCB, Paper-Camera, Prosthesis-Camera.
+- v1 (2026-12-24, package 0.4.0): Paper, Reach, Prosthesis, YCB, Robust, Paper-Camera, Prosthesis-Camera.
 - ProstheticGrasp-v0 (since 0.1) is the paper's world with any keyword on top; it stays registered as it was.
 """
 
@@ -24,7 +24,7 @@ ENTRY_POINT = "prosthetic_grasp.env.grasp_env:ProstheticGraspEnv"
 REACH_SEED = 70_000_000
 """A reach task's recording i (in the order of the shipped recordings) is tried once, at the grasp point of seed
 REACH_SEED + i: the seeds of `prosthetic-grasp solvable`, so a score lines up reach by reach with the oracle."""
-SPLITS: tuple[str, ...] = ("", "subjects", "objects")
+SPLITS: tuple[str, ...] = ("", "subjects", "objects", "cells")
 
 
 @dataclass(frozen=True)
@@ -33,8 +33,10 @@ class Task:
 
     options: the EnvOptions that differ from the defaults (tests/data/tasks.json pins all of them).
     split: "" (one world, no held-out part), "subjects" (leave one subject out: every subject is held out by
-        one fold, and each is scored on its own) or "objects" (train on `train`, score every item; `held_out`
-        are the items a policy must not have trained on).
+        one fold, and each is scored on its own), "objects" (train on `train`, score every item; `held_out`
+        are the items a policy must not have trained on) or "cells" (the robustness grid: the paper's world and
+        each of `families` at levels 1-3, scored cell by cell; the cells' settings are
+        experiments/studies/robustness.py's GRID, pinned with the task by tests/data/tasks.json).
     episodes: per group (the world's seeds in chunks, or per item); a reach task tries every reach once.
     seed: the first episode's seed (REACH_SEED for the reach tasks).
     oracle: the package asset (env/assets/oracle/) of the per-reach oracle table, where the task has one.
@@ -50,6 +52,7 @@ class Task:
     seed: int = 90_000_000
     interval: str = "Wilson score, 95 %"
     oracle: str = ""
+    families: tuple[str, ...] = ()
 
     @property
     def version(self) -> int:
@@ -71,6 +74,13 @@ YCB_TRAIN: tuple[str, ...] = (
 )  # fmt: skip
 """The YCB items the YCB task trains on (with YCB_HELD_OUT, the 20 of env/objects.py)."""
 
+ROBUST_FAMILIES: tuple[str, ...] = (
+    "object_radius", "object_height", "object_mass", "object_friction", "object_shape", "start_distribution",
+    "transport_duration", "speed_profile", "lateral_offset", "tremor", "obs_noise", "obs_delay", "actuator_strength",
+    "objects",
+)  # fmt: skip
+"""The robustness grid's families that change the world a state policy acts in (not the camera's image)."""
+
 # The prosthesis world of 2026-12-24 (WORLDS["prosthesis"] in env/options.py), written out: a task keeps its values
 # when the named world moves on.
 _PROSTHESIS = {"transport": "human", "closing_time": 0.8, "obs_extra": "touch", "user": "waits", "carry": "compliant"}
@@ -85,6 +95,9 @@ TASKS: dict[str, Task] = {t.id: t for t in (
     Task("ProstheticGrasp-YCB-v1", "20 YCB items on minimum-jerk reaches, 30 episodes an item; 6 items held out",
          {"objects": "ycb"}, split="objects", train=YCB_TRAIN,
          held_out=YCB_HELD_OUT, episodes=30),  # fmt: skip
+    Task("ProstheticGrasp-Robust-v1", "the paper's world and 14 perturbation families at 3 levels each (object "
+         "size, mass, friction and shape, the start, the reach's timing, tremor, sensor noise and delay, weaker "
+         "fingers, YCB items), 30 episodes a cell", split="cells", episodes=30, families=ROBUST_FAMILIES),
     Task("ProstheticGrasp-Paper-Camera-v1", "the paper's world seen through the palm camera (O6), 100 episodes",
          {"obs_set": "O6"}),
     Task("ProstheticGrasp-Prosthesis-Camera-v1", "the prosthesis world through the palm camera (O6, whose sensed "

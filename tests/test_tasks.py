@@ -11,7 +11,7 @@ import pytest
 import prosthetic_grasp  # noqa: F401 - registers the tasks
 from prosthetic_grasp import tasks as task_registry
 from prosthetic_grasp.cli import main
-from prosthetic_grasp.experiments.studies.benchmark import ORACLE_DIR, Controller, score_unit
+from prosthetic_grasp.experiments.studies.benchmark import ORACLE_DIR, Controller, score_unit, task_cells
 from prosthetic_grasp.experiments.studies.solvability import GRASP_POINT_SEED, reach_outcomes, read_table
 from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, member_index
 from prosthetic_grasp.tasks import TASKS, Task, task
@@ -23,7 +23,8 @@ def definition(t: Task) -> dict:
     options = t.env_options()
     return {"options": json.loads(json.dumps({f.name: getattr(options, f.name) for f in fields(options)})),
             "split": t.split, "train": list(t.train), "held_out": list(t.held_out), "episodes": t.episodes,
-            "seed": t.seed, "interval": t.interval, "oracle": t.oracle}  # fmt: skip
+            "seed": t.seed, "interval": t.interval, "oracle": t.oracle, "families": list(t.families),
+            "cells": {u: json.loads(json.dumps(c[3])) for u, c in task_cells(t).items()}}  # fmt: skip
 
 
 @pytest.mark.parametrize("task_id", sorted(PINNED))
@@ -221,3 +222,14 @@ def test_a_leave_one_subject_out_study_is_scored_fold_by_fold(tmp_path, monkeypa
     assert set(entry["units"]) == {"01", "02"} and all(u["held_out"] for u in entry["units"].values())
     rows = [r for f in sorted((out / t.id).glob("*.csv")) for r in csv.DictReader(f.open())]
     assert [(r["unit"], r["policy"]) for r in rows] == [("01", "holdout-01-seed0"), ("02", "holdout-02-seed0")]
+
+
+def test_the_robustness_task_scores_the_grid_cell_by_cell():
+    t = TASKS["ProstheticGrasp-Robust-v1"]
+    from prosthetic_grasp.experiments.studies.benchmark import units
+
+    assert units(t)[0] == "nominal-0" and len(units(t)) == 1 + 3 * len(t.families)
+    rows = score_unit(Controller("paper"), t.id, "object_radius-1")
+    assert len(rows) == t.episodes and {r["outcome"] for r in rows} <= {"success", "knocked over", "never lifted",
+                                                                          "lifted, then dropped"}  # fmt: skip
+    assert 0 < sum(r["success"] for r in rows) <= t.episodes

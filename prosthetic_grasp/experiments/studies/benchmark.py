@@ -25,11 +25,13 @@ from typing import Any
 import numpy as np
 
 from prosthetic_grasp import __version__
+from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
 from prosthetic_grasp.env.options import POLICY_INPUT, EnvOptions
 from prosthetic_grasp.experiments.atomic_files import atomic_write_csv, atomic_write_text
 from prosthetic_grasp.experiments.rollout import OUTCOMES, Policy, run_episode
 from prosthetic_grasp.experiments.studies.human_loso import FOLD_PREFIX, held_out_episodes
 from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
+from prosthetic_grasp.experiments.studies.robustness import Cell, cell_env, grid_cells
 from prosthetic_grasp.experiments.studies.solvability import GRASP_POINT_SEED, read_table
 from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
 from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, make_expert
@@ -184,7 +186,14 @@ def units(t: Task) -> list[str]:
         return sorted({r.subject for r in world.human_reaches()})
     if t.split == "objects":
         return [*t.train, *t.held_out]
+    if t.split == "cells":
+        return [f"{family}-{level}" for family, level, _, _ in grid_cells(t.families)]
     return [f"seeds-{i:03d}" for i in range(0, t.episodes, SEEDS_A_UNIT)]
+
+
+def task_cells(t: Task) -> dict[str, Cell]:
+    """A grid task's cells by unit name."""
+    return {f"{c[0]}-{c[1]}": c for c in grid_cells(t.families)}
 
 
 def score_unit(controller: Controller, task_id: str, unit: str) -> list[dict[str, Any]]:
@@ -202,19 +211,24 @@ def score_unit(controller: Controller, task_id: str, unit: str) -> list[dict[str
                  "outcome": r["outcome"]} for name, policy in policies
                 for r in held_out_episodes(policy, world, unit)]  # fmt: skip
     ((_, policy),) = policies
-    from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
-
+    seeds = range(t.seed, t.seed + t.episodes)
     if t.split == "objects":
-        world, seeds = world.replace(objects=unit), range(t.seed, t.seed + t.episodes)
+        env = ProstheticGraspEnv(world.replace(objects=unit))
+    elif t.split == "cells":
+        env = cell_env(world, task_cells(t)[unit])
     else:
         start = t.seed + int(unit.removeprefix("seeds-"))
         seeds = range(start, min(start + SEEDS_A_UNIT, t.seed + t.episodes))
-    env = ProstheticGraspEnv(world)
+        env = ProstheticGraspEnv(world)
     rows = []
     for i, seed in enumerate(seeds):
-        episode = run_episode(env, policy, seed)
-        rows.append({"unit": unit, "policy": "", "episode": i, "seed": seed, "success": int(episode.success),
-                     "outcome": episode.outcome})  # fmt: skip
+        try:
+            episode = run_episode(env, policy, seed)
+            success, outcome = episode.success, episode.outcome
+        except PhysicsDivergenceError:  # a failure, counted as human_loso counts it
+            success, outcome = False, "knocked over"
+        rows.append({"unit": unit, "policy": "", "episode": i, "seed": seed, "success": int(success),
+                     "outcome": outcome})  # fmt: skip
     env.close()
     return rows
 

@@ -113,16 +113,22 @@ def grid_cells(families: Sequence[str]) -> list[Cell]:
     return cells
 
 
-def measure_cell(
-    base: EnvOptions, cell: Cell, policies: dict[str, Callable[[int], Policy]], episodes: int, seed: int
-) -> list[dict[str, Any]]:
-    """One row per policy: its success and mean return over the same `episodes` seeds in this cell's world."""
-    family, level, label, kwargs = cell
+def cell_env(base: EnvOptions, cell: Cell) -> ProstheticGraspEnv:
+    """The world of one grid cell: `base` with the cell's environment arguments and randomization."""
+    kwargs = cell[3]
     env_kwargs = {k: v for k, v in kwargs.items() if k in ENV_ARGUMENTS}
     options = {k: v for k, v in kwargs.items() if k not in ENV_ARGUMENTS}
     if set(options) & set(OBJECT_RANDOMIZATION):  # a varied cylinder, also for a run trained on the catalogue
         env_kwargs["objects"] = ""
-    env = ProstheticGraspEnv(base, **env_kwargs, randomization=DomainRandomization(**options))
+    return ProstheticGraspEnv(base, **env_kwargs, randomization=DomainRandomization(**options))
+
+
+def measure_cell(
+    base: EnvOptions, cell: Cell, policies: dict[str, Callable[[int], Policy]], episodes: int, seed: int
+) -> list[dict[str, Any]]:
+    """One row per policy: its success and mean return over the same `episodes` seeds in this cell's world."""
+    family, level, label, _ = cell
+    env = cell_env(base, cell)
     rows = []
     for name, make_policy in policies.items():
         policy = make_policy(env.action_space.shape[0])
