@@ -233,3 +233,34 @@ def test_the_robustness_task_scores_the_grid_cell_by_cell():
     assert len(rows) == t.episodes and {r["outcome"] for r in rows} <= {"success", "knocked over", "never lifted",
                                                                           "lifted, then dropped"}  # fmt: skip
     assert 0 < sum(r["success"] for r in rows) <= t.episodes
+
+
+def test_the_papers_expert_scores_on_paper_v1_what_rollout_gives_on_the_same_seeds(tmp_path, capsys):
+    t = TASKS["ProstheticGrasp-Paper-v1"]
+    assert main(["rollout", "--policy", "expert", "--episodes", str(t.episodes), "--seed", str(t.seed), "--json"]) == 0
+    rollout = json.loads(capsys.readouterr().out)
+    assert main(["benchmark", "paper", "--tasks", "Paper-v1", "--workers", "2", "--out", str(tmp_path / "c")]) == 0
+    (entry,) = json.loads((tmp_path / "c" / "score_card.json").read_text())["tasks"]
+    assert entry["rate"] == rollout["success_rate"] and entry["n"] == t.episodes
+
+
+def test_a_labs_callable_with_a_wrong_action_is_refused_before_any_episode(tiny_task, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    Path("lab_two.py").write_text("import numpy as np\n\ndef act(obs):\n    return np.zeros(2)\n")
+    assert main(["benchmark", "lab_two:act", "--tasks", "Tiny", "--out", "card"]) == 2
+    err = capsys.readouterr().err
+    assert "returned [0.0, 0.0] (shape (2,))" in err and "takes 1 finite value(s)" in err
+    assert not Path("card").exists()
+
+
+def test_a_crash_inside_a_labs_callable_names_the_episode_and_leaves_no_score_card(tiny_task, tmp_path, monkeypatch,
+                                                                                    capsys):  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    Path("lab_crash.py").write_text("import numpy as np\n\ncalls = [0]\n\ndef act(obs):\n    calls[0] += 1\n"
+                                    "    if calls[0] > 600:\n        raise RuntimeError('sensor unplugged')\n"
+                                    "    return -np.ones(1)\n")  # fmt: skip
+    assert main(["benchmark", "lab_crash:act", "--tasks", "Tiny", "--out", "card"]) == 1
+    err = capsys.readouterr().err
+    assert "RuntimeError: sensor unplugged" in err and 'lab_crash.py", line 8, in act' in err
+    assert "failed on ProstheticGrasp-Tiny-v1, unit seeds-" in err and "episode seed 9000000" in err
+    assert not Path("card/score_card.json").exists() and len(list(Path("card").rglob("seeds-*.csv"))) == 1

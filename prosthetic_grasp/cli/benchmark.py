@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from prosthetic_grasp.cli.common import UsageError, check_file, check_workers, positive_int
@@ -47,7 +48,12 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
 def cmd_benchmark(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from prosthetic_grasp.experiments.studies.benchmark import BenchmarkError, plan_benchmark, run_benchmark
+    from prosthetic_grasp.experiments.studies.benchmark import (
+        BenchmarkError,
+        ControllerCrashed,
+        plan_benchmark,
+        run_benchmark,
+    )
 
     check_workers(args.workers)
     name = Path(args.policy.rstrip("/")).name.replace(":", "-") or "policy"
@@ -56,8 +62,14 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         plan = plan_benchmark(args.policy, args.tasks, out, args.label)
     except (BenchmarkError, FileNotFoundError, ValueError) as exc:
         raise UsageError(str(exc).splitlines()[0]) from None
-    with tqdm(total=len(plan.jobs), unit="unit", desc="benchmark") as bar:
-        card = run_benchmark(plan, args.workers, on_done=lambda i, rows: bar.update())
+    try:
+        with tqdm(total=len(plan.jobs), unit="unit", desc="benchmark") as bar:
+            card = run_benchmark(plan, args.workers, on_done=lambda i, rows: bar.update())
+    except ControllerCrashed as crash:  # the lab's traceback, then one line; finished units stay, no card
+        print(str(crash), file=sys.stderr)
+        print(f"prosthetic-grasp benchmark: error: {str(crash).splitlines()[0]} (the units already scored are kept "
+              f"in {out}; no score card was written)", file=sys.stderr)  # fmt: skip
+        return 1
     if args.json:
         print(json.dumps(card, indent=1))
     else:

@@ -16,6 +16,7 @@ import importlib
 import json
 import os
 import sys
+import traceback
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -47,6 +48,11 @@ ORACLE_DIR = Path(__file__).resolve().parents[2] / "env" / "assets" / "oracle"
 
 class BenchmarkError(ValueError):
     """A controller or task that cannot be scored, in one line naming it and what to do."""
+
+
+class ControllerCrashed(RuntimeError):
+    """A lab's callable raised, or gave an action the environment refused, during an episode: the message names
+    the task, the unit and the episode's seed, then the controller's own traceback."""
 
 
 @dataclass(frozen=True)
@@ -146,8 +152,7 @@ class Controller:
             return load_run_policy(self.spec)
         if self.kind == "onnx":
             return _OnnxPolicy(self.spec)
-        fn = self.callable()
-        return lambda obs, info: np.asarray(fn(obs), dtype=np.float32)
+        return _CallablePolicy(self.callable(), self.spec, world.n_actions())
 
     def callable(self) -> Callable[[Any], Any]:
         """module:function, imported as `python -m` would (the working directory first on the path)."""
@@ -161,6 +166,25 @@ class Controller:
         if not callable(fn):
             raise BenchmarkError(f"POLICY {self.spec}: {name} is not callable")
         return fn
+
+
+class _CallablePolicy:
+    """A lab's `module:function` as a Policy: an exception in it, or an action of the wrong size or not finite,
+    becomes ControllerCrashed with the controller's own traceback and the recording where there is one."""
+
+    def __init__(self, fn: Callable[[Any], Any], spec: str, n_act: int) -> None:
+        self.fn, self.spec, self.n_act = fn, spec, n_act
+
+    def __call__(self, obs: Any, info: Mapping[str, Any]) -> np.ndarray:
+        where = f"reach {info['reach']}: " if "reach" in info else ""
+        try:
+            action = np.asarray(self.fn(obs), dtype=np.float32)
+        except Exception:  # noqa: BLE001 - the lab's code: its traceback is the report
+            raise ControllerCrashed(f"{where}the controller raised:\n{traceback.format_exc()}") from None
+        if action.shape != (self.n_act,) or not np.all(np.isfinite(action)):
+            raise ControllerCrashed(f"{where}the controller returned {action.tolist()!r}; the task takes "
+                                    f"{self.n_act} finite value(s) in [-1, 1]")  # fmt: skip
+        return action
 
 
 class _OnnxPolicy:
@@ -206,6 +230,13 @@ def score_unit(controller: Controller, task_id: str, unit: str) -> list[dict[str
         policies: list[tuple[str, Policy]] = [(n, load_run_policy(run)) for n, run in controller.fold_policies(unit)]
     else:
         policies = [("", controller.policy(world))]
+    try:
+        return _unit_rows(t, unit, world, policies)
+    except ControllerCrashed as crash:
+        raise ControllerCrashed(f"{controller.spec} failed on {task_id}, unit {unit}, {crash}") from None
+
+
+def _unit_rows(t: Task, unit: str, world: EnvOptions, policies: list[tuple[str, Policy]]) -> list[dict[str, Any]]:
     if t.split == "subjects":  # (a study with no fold holding `unit` out gives no rows: the card leaves it out)
         return [{"unit": unit, "policy": name, "episode": r["reach"], "seed": REACH_SEED, "success": r["success"],
                  "outcome": r["outcome"]} for name, policy in policies
@@ -227,10 +258,30 @@ def score_unit(controller: Controller, task_id: str, unit: str) -> list[dict[str
             success, outcome = episode.success, episode.outcome
         except PhysicsDivergenceError:  # a failure, counted as human_loso counts it
             success, outcome = False, "knocked over"
+        except ControllerCrashed as crash:
+            raise ControllerCrashed(f"episode seed {seed}: {crash}") from None
         rows.append({"unit": unit, "policy": "", "episode": i, "seed": seed, "success": int(success),
                      "outcome": outcome})  # fmt: skip
     env.close()
     return rows
+
+
+def probe(controller: Controller, t: Task) -> None:
+    """A lab's callable called once on the task's first observation: BenchmarkError, before any episode, when it
+    raises or its action has the wrong size or is not finite."""
+    world = controller.world(t)
+    env = ProstheticGraspEnv(world)
+    obs, _ = env.reset(seed=t.seed)
+    shape = env.action_space.shape
+    env.close()
+    try:
+        action = np.asarray(controller.callable()(obs), dtype=np.float64)
+    except Exception as exc:  # noqa: BLE001 - the user's code
+        raise BenchmarkError(f"POLICY {controller.spec} raised {type(exc).__name__} on {t.id}'s first "
+                             f"observation: {exc}") from None  # fmt: skip
+    if action.shape != shape or not np.all(np.isfinite(action)):
+        raise BenchmarkError(f"POLICY {controller.spec} returned {action.tolist()!r} (shape {action.shape}) on "
+                             f"{t.id}'s first observation; the task takes {shape[0]} finite value(s) in [-1, 1]")
 
 
 def _rate(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
@@ -352,6 +403,9 @@ def plan_benchmark(spec: str, names: str, out: Path, label: str = "") -> Benchma
             if names != "all":
                 raise
             skipped[t.id] = str(exc)
+    if controller.kind == "callable":
+        for t in tasks:
+            probe(controller, t)
     identity = out / "controller.json"
     if identity.exists() and json.loads(identity.read_text())["controller"] != spec:
         raise BenchmarkError(f"{out} holds the score of {json.loads(identity.read_text())['controller']}; "
