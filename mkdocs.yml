@@ -1,14 +1,24 @@
 # The documentation site: `pip install -e '.[docs]' && mkdocs serve` (or `mkdocs build`, into site/).
 site_name: prosthetic-grasp
 site_description: A prosthetic hand learns to grasp in MuJoCo - SAC guided by a scripted expert, and a benchmark
-repo_url: https://github.com/prosthetic-grasp/prosthetic-grasp
 docs_dir: docs
 site_dir: site
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+  palette:
+    primary: indigo
 nav:
   - Home: index.md
+  - Getting started: getting-started.md
+  - Concepts: concepts.md
+  - Benchmark:
+      - Scoring a controller: benchmark.md
+      - The tasks: tasks.md
+      - Leaderboard: leaderboard.md
   - What it achieves: results.md
-  - Benchmark tasks: benchmark.md
-  - Leaderboard: leaderboard.md
   - Differences from the paper: differences.md
   - Bringing a hand: hands.md
   - Speed: benchmarks.md

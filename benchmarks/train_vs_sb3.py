@@ -185,11 +185,12 @@ def compare_seeds(args: argparse.Namespace) -> None:
         minutes = [r["minutes_to_target"] for r in mine_rows]
         frames = [r["frames_to_target"] for r in mine_rows]
         reached = [m for m in minutes if m is not None]
-        medians[learner] = float(np.median(reached)) if len(reached) == len(minutes) else float("nan")
+        # a seed that never reached 95 % counts as slower than every seed that did (its budget was spent)
+        medians[learner] = float(np.median([m if m is not None else float("inf") for m in minutes]))
         print(f"{learner}: 95 % on {len(reached)}/{len(minutes)} seeds; frames {frames}; minutes {minutes} "
               f"(median {medians[learner]:.2f}); fresh success {[r['fresh_success'] for r in mine_rows]}")  # fmt: skip
     ours_median = medians[f"ours ({args.preset})"]
-    best = min(args.peers, key=lambda peer: medians[peer] if medians[peer] == medians[peer] else float("inf"))
+    best = min(args.peers, key=lambda peer: medians[peer])
     for peer in args.peers:
         print(f"time to 95 %, median {peer} / median ours: {medians[peer] / ours_median:.2f}x")
     print(f"against the best peer ({best}): {medians[best] / ours_median:.2f}x (target >= 3x)")

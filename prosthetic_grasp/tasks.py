@@ -107,6 +107,32 @@ TASKS: dict[str, Task] = {t.id: t for t in (
 """Every released task, by Gymnasium id."""
 
 
+def tasks_markdown() -> str:
+    """docs/tasks.md: a section per task (`python scripts/write_tasks_page.py` writes it)."""
+    lines = ["# The tasks", "", "Written by `python scripts/write_tasks_page.py` from the registry "
+             "(`prosthetic_grasp/tasks.py`); every option not named here is at its default, and all of them are "
+             "pinned by `tests/data/tasks.json`. How to score a controller: [benchmark.md](benchmark.md). Each "
+             "task is a Gymnasium id once the package is imported:", "", "```python", "import gymnasium as gym",
+             "import prosthetic_grasp  # registers the tasks", "", 'env = gym.make("ProstheticGrasp-Reach-v1")',
+             "```", ""]  # fmt: skip
+    for t in TASKS.values():
+        split = {"": "none (one world)", "subjects": "by subject, leave one subject out: each subject is scored by "
+                 "policies that did not train on it", "objects": f"by item: train on {', '.join(t.train)}; held "
+                 f"out: {', '.join(t.held_out)}", "cells": f"by grid cell: the nominal world, then each of "
+                 f"{', '.join(t.families)} at levels 1-3"}[t.split]  # fmt: skip
+        if t.split == "subjects":
+            protocol = f"every recording once, recording i at the grasp point of seed {t.seed:,} + i"
+        else:
+            unit = {"objects": " an item", "cells": " a cell"}.get(t.split, "")
+            protocol = f"{t.episodes} episodes{unit}, seeds {t.seed:,} + i"
+        options = ", ".join(f"`{k}={v!r}`" for k, v in t.options.items()) or "none (the paper's world)"
+        lines += [f"## {t.id}", "", f"{t.summary[0].upper()}{t.summary[1:]}.", "",
+                  f"- options: {options}", f"- split: {split}", f"- protocol: {protocol}; {t.interval} intervals",
+                  f"- bound: {'the per-reach oracle (env/assets/oracle/' + t.oracle + ')' if t.oracle else 'none'}",
+                  "", "```bash", f"prosthetic-grasp benchmark POLICY --tasks {t.id}", "```", ""]  # fmt: skip
+    return "\n".join(lines)
+
+
 def task(name: str) -> Task:
     """A task by id; a short name (Paper, reach, ycb-v1; without a version, the newest) is accepted. ValueError
     names the choices."""
@@ -125,3 +151,4 @@ def register_tasks() -> None:
     for t in TASKS.values():
         if t.id not in gym.registry:
             gym.register(id=t.id, entry_point=ENTRY_POINT, kwargs=dict(t.options))
+

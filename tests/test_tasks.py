@@ -11,7 +11,8 @@ import pytest
 import prosthetic_grasp  # noqa: F401 - registers the tasks
 from prosthetic_grasp import tasks as task_registry
 from prosthetic_grasp.cli import main
-from prosthetic_grasp.experiments.studies.benchmark import ORACLE_DIR, Controller, score_unit, task_cells
+from prosthetic_grasp.experiments.studies.benchmark import Controller, score_unit, task_cells
+from prosthetic_grasp.experiments.studies.score_card import ORACLE_DIR
 from prosthetic_grasp.experiments.studies.solvability import GRASP_POINT_SEED, reach_outcomes, read_table
 from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, member_index
 from prosthetic_grasp.tasks import TASKS, Task, task
@@ -183,7 +184,7 @@ def test_a_trained_run_and_its_onnx_export_score_alike(tiny_task, tmp_path, caps
 
 
 def test_the_card_says_which_subjects_a_run_trained_on():
-    from prosthetic_grasp.experiments.studies.benchmark import task_card
+    from prosthetic_grasp.experiments.studies.score_card import task_card
 
     t = TASKS["ProstheticGrasp-Reach-v1"]
     rows = [{"unit": u, "episode": f"{u}_fl_0{i}", "success": s, "outcome": "success" if s else "knocked over"}
@@ -264,3 +265,10 @@ def test_a_crash_inside_a_labs_callable_names_the_episode_and_leaves_no_score_ca
     assert "RuntimeError: sensor unplugged" in err and 'lab_crash.py", line 8, in act' in err
     assert "failed on ProstheticGrasp-Tiny-v1, unit seeds-" in err and "episode seed 9000000" in err
     assert not Path("card/score_card.json").exists() and len(list(Path("card").rglob("seeds-*.csv"))) == 1
+
+
+def test_the_docs_task_page_is_the_registry():
+    from prosthetic_grasp.tasks import tasks_markdown
+
+    page = Path(__file__).resolve().parents[1] / "docs" / "tasks.md"
+    assert page.read_text() == tasks_markdown(), "run python scripts/write_tasks_page.py"

@@ -17,8 +17,7 @@ import json
 import os
 import sys
 import traceback
-from collections import Counter
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,12 +28,13 @@ from prosthetic_grasp import __version__
 from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
 from prosthetic_grasp.env.options import POLICY_INPUT, EnvOptions
 from prosthetic_grasp.experiments.atomic_files import atomic_write_csv, atomic_write_text
-from prosthetic_grasp.experiments.rollout import OUTCOMES, Policy, run_episode
+from prosthetic_grasp.experiments.rollout import Policy, run_episode
 from prosthetic_grasp.experiments.studies.human_loso import FOLD_PREFIX, held_out_episodes
 from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
 from prosthetic_grasp.experiments.studies.robustness import Cell, cell_env, grid_cells
-from prosthetic_grasp.experiments.studies.solvability import GRASP_POINT_SEED, read_table
-from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
+from prosthetic_grasp.experiments.studies.score_card import card_markdown, task_card
+from prosthetic_grasp.experiments.studies.solvability import GRASP_POINT_SEED
+from prosthetic_grasp.experiments.training.manifest import write_manifest
 from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, make_expert
 from prosthetic_grasp.tasks import REACH_SEED, TASKS, Task, task
 
@@ -43,7 +43,6 @@ UNIT_FIELDS = ("unit", "policy", "episode", "seed", "success", "outcome")
 """A unit's rows: `policy` names the fold's trial for a human-loso study (empty otherwise)."""
 SEEDS_A_UNIT = 25
 EXPERTS: tuple[str, ...] = (*EXPERT_PRESETS, "object")
-ORACLE_DIR = Path(__file__).resolve().parents[2] / "env" / "assets" / "oracle"
 
 
 class BenchmarkError(ValueError):
@@ -284,86 +283,6 @@ def probe(controller: Controller, t: Task) -> None:
                              f"{t.id}'s first observation; the task takes {shape[0]} finite value(s) in [-1, 1]")
 
 
-def _rate(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    k, n = sum(int(r["success"]) for r in rows), len(rows)
-    return {"successes": k, "n": n, "rate": k / n if n else float("nan"), "ci95": list(wilson_interval(k, n))}
-
-
-def _oracle(t: Task, rows: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
-    if not t.oracle:
-        return None
-    table = {r["reach"]: r for r in read_table(ORACLE_DIR / t.oracle)}
-    solvable = [{"success": int(table[r["episode"]]["solvable"])} for r in rows]
-    return _rate(solvable)
-
-
-def _solvable(t: Task, rows: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
-    """Success on the reaches some scripted variant grasps (the terms of the authors' follow-up's 75 %)."""
-    if not t.oracle:
-        return None
-    table = {r["reach"]: r for r in read_table(ORACLE_DIR / t.oracle)}
-    return _rate([r for r in rows if table[r["episode"]]["solvable"]])
-
-
-def task_card(t: Task, rows: Sequence[dict[str, Any]], trained_on: set[str] | None = None) -> dict[str, Any]:
-    """One task's part of the score card; `trained_on`: the units the controller trained on (None: unknown).
-
-    A unit is held out when the task holds it out (the YCB task's items) or, on a task split by subject, when the
-    controller did not train on it; `held_out` and `trained_on` pool each kind where the card has both."""
-    by_unit: dict[str, list[dict[str, Any]]] = {}
-    for r in rows:
-        by_unit.setdefault(str(r["unit"]), []).append(r)
-    outcomes = Counter(r["outcome"] for r in rows)
-    card: dict[str, Any] = {
-        "task": t.id, "version": t.version, "summary": t.summary, "interval": t.interval, **_rate(rows),
-        "failures": {o: outcomes.get(o, 0) for o in OUTCOMES[1:]},
-        "units": {u: {**_rate(rs), "held_out": _held_out(t, u, trained_on)} for u, rs in by_unit.items()},
-        "oracle": _oracle(t, rows),
-        "solvable": _solvable(t, rows),
-        "trained_on_units": None if trained_on is None else sorted(trained_on & set(by_unit)),
-    }  # fmt: skip
-    held = {u for u in by_unit if card["units"][u]["held_out"]}
-    if held and held != set(by_unit):
-        card["held_out"] = _rate([r for r in rows if r["unit"] in held])
-        card["trained_on"] = _rate([r for r in rows if r["unit"] not in held])
-    return card
-
-
-def _held_out(t: Task, unit: str, trained_on: set[str] | None) -> bool:
-    if t.split == "objects":
-        return unit in t.held_out and (trained_on is None or unit not in trained_on)
-    return t.split == "subjects" and trained_on is not None and unit not in trained_on
-
-
-def _pct(entry: dict[str, Any]) -> str:
-    lo, hi = entry["ci95"]
-    return f"{100 * entry['rate']:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] ({entry['successes']}/{entry['n']})"
-
-
-def card_markdown(card: dict[str, Any]) -> str:
-    interval = card["tasks"][0]["interval"] if card["tasks"] else ""
-    lines = [f"# Score card: {card['label']} ({card['kind']}: {card['controller']})", "",
-             f"prosthetic-grasp {card['package_version']}; {interval}", "",
-             "| task | success | oracle bound | knocked over / never lifted / dropped |",
-             "|---|---|---|---|"]  # fmt: skip
-    for c in card["tasks"]:
-        f = c["failures"]
-        oracle = _pct(c["oracle"]) if c["oracle"] else "-"
-        lines.append(f"| {c['task']} | {_pct(c)} | {oracle} | "
-                     f"{f['knocked over']} / {f['never lifted']} / {f['lifted, then dropped']} |")  # fmt: skip
-    for c in card["tasks"]:
-        lines += ["", f"## {c['task']}: {c['summary']}", "", "| unit | success |", "|---|---|"]
-        lines += [f"| {u}{' (held out)' if e['held_out'] else ''} | {_pct(e)} |" for u, e in c["units"].items()]
-        if "held_out" in c:
-            lines += ["", f"Held out: {_pct(c['held_out'])}; trained on: {_pct(c['trained_on'])}."]
-        if c["trained_on_units"]:
-            lines += ["", f"The controller trained on {', '.join(c['trained_on_units'])}: those rows are not a "
-                      "held-out score."]  # fmt: skip
-    for name, why in card["not_applicable"].items():
-        lines += ["", f"{name}: not scored ({why})."]
-    return "\n".join(lines) + "\n"
-
-
 def select_tasks(names: str) -> list[Task]:
     """`all`, or comma-separated task names; BenchmarkError names an unknown one."""
     if names == "all":
@@ -384,9 +303,10 @@ class BenchmarkPlan:
     out: Path
     jobs: list[tuple[Controller, str, str]]
     label: str  # how a leaderboard names the controller
+    note: str = ""  # what it is, in a sentence, for the leaderboard
 
 
-def plan_benchmark(spec: str, names: str, out: Path, label: str = "") -> BenchmarkPlan:
+def plan_benchmark(spec: str, names: str, out: Path, label: str = "", note: str = "") -> BenchmarkPlan:
     """Check a request and list its units not yet scored in `out`; writes nothing.
 
     Raises BenchmarkError: an unknown task or controller, a named task the controller cannot take, or an `out`
@@ -411,7 +331,7 @@ def plan_benchmark(spec: str, names: str, out: Path, label: str = "") -> Benchma
         raise BenchmarkError(f"{out} holds the score of {json.loads(identity.read_text())['controller']}; "
                              "use another --out")  # fmt: skip
     jobs = [(controller, t.id, u) for t in tasks for u in units(t) if not (out / t.id / f"{u}.csv").exists()]
-    return BenchmarkPlan(controller, tasks, skipped, out, jobs, label or Path(spec.rstrip("/")).name)
+    return BenchmarkPlan(controller, tasks, skipped, out, jobs, label or Path(spec.rstrip("/")).name, note)
 
 
 def run_benchmark(
@@ -421,6 +341,7 @@ def run_benchmark(
     out, spec, kind = plan.out, plan.controller.spec, plan.controller.kind
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "controller.json", json.dumps({"controller": spec, "kind": kind}) + "\n")
+    write_manifest(out, {"controller": spec, "kind": kind, "label": plan.label, "tasks": [t.id for t in plan.tasks]})
 
     def save(i: int, rows: list[dict[str, Any]]) -> None:
         _, task_id, unit = plan.jobs[i]
@@ -434,8 +355,8 @@ def run_benchmark(
     for t in plan.tasks:
         rows = [r for u in units(t) for r in csv.DictReader((out / t.id / f"{u}.csv").open())]
         cards.append(task_card(t, rows, plan.controller.trained_on(t)))
-    card = {"controller": spec, "label": plan.label, "kind": kind, "package_version": __version__, "tasks": cards,
-            "not_applicable": plan.not_applicable}  # fmt: skip
+    card = {"controller": spec, "label": plan.label, "note": plan.note, "kind": kind, "package_version": __version__,
+            "tasks": cards, "not_applicable": plan.not_applicable}  # fmt: skip
     atomic_write_text(out / "score_card.json", json.dumps(card, indent=1) + "\n")
     atomic_write_text(out / "score_card.md", card_markdown(card))
     return card

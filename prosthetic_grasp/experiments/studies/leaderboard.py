@@ -53,15 +53,17 @@ def leaderboard_markdown(cards: list[dict[str, Any]]) -> str:
     versions = sorted({c["package_version"] for c in cards})
     lines = ["# Leaderboard", "",
              "Written by `prosthetic-grasp leaderboard docs/data/benchmark/* --out docs/leaderboard.md` from the "
-             "score cards of `prosthetic-grasp benchmark` (docs/benchmark.md); do not edit it by hand. "
-             f"Package version(s) of the cards: {', '.join(versions)}. 95 % Wilson intervals.", ""]  # fmt: skip
+             "score cards of `prosthetic-grasp benchmark` ([how to score a controller](benchmark.md), "
+             f"[the tasks](tasks.md)); do not edit it by hand. Package version(s) of the cards: {', '.join(versions)}. "
+             "95 % Wilson intervals.", ""]  # fmt: skip
+    lines += _overview(cards)
     for task_id, t in TASKS.items():
         entries = [(c, e) for c in cards for e in c["tasks"] if e["task"] == task_id]
         if not entries:
             continue
         entries.sort(key=lambda ce: -ce[1]["rate"])
         reach = t.split == "subjects"
-        lines += [f"## {task_id}", "", f"{t.summary}.", ""]
+        lines += [f"## {task_id}", "", f"{t.summary[0].upper()}{t.summary[1:]}.", ""]
         head = ["controller", "kind", "success", "episodes"] + (["on solvable reaches"] if reach else []) + [
             "held out", "knocked over / never lifted / dropped"]  # fmt: skip
         lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -81,6 +83,20 @@ def leaderboard_markdown(cards: list[dict[str, Any]]) -> str:
             lines += ["", f"Published: **{figure}**, {conditions}."]
         lines.append("")
     return "\n".join(lines)
+
+
+def _overview(cards: list[dict[str, Any]]) -> list[str]:
+    """Success of each controller on each task it was scored on, and what each controller is."""
+    scored = [t for t in TASKS if any(e["task"] == t for c in cards for e in c["tasks"])]
+    short = [t.removeprefix("ProstheticGrasp-") for t in scored]
+    lines = ["| controller | " + " | ".join(short) + " |", "|---|" + "---|" * len(scored)]
+    for c in cards:
+        rates = {e["task"]: _pct(e, bounds=False) for e in c["tasks"]}
+        lines.append(f"| {c.get('label', c['controller'])} | " + " | ".join(rates.get(t, "") for t in scored) + " |")
+    lines += ["", "The controllers:", ""]
+    lines += [f"- **{c.get('label', c['controller'])}** ({c['kind']}): {c.get('note') or c['controller']}"
+              for c in cards]  # fmt: skip
+    return lines + [""]
 
 
 def write_leaderboard(folders: list[Path], out: Path) -> str:
