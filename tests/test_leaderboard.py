@@ -25,15 +25,18 @@ def test_controllers_are_ranked_by_success_beside_the_bound_and_the_published_fi
     out = tmp_path / "board.md"
     assert main(["leaderboard", str(tmp_path / "weak"), str(tmp_path / "strong"), "--out", str(out)]) == 0
     text = out.read_text()
-    assert text.index("| strong |") < text.index("| weak |")
+    table = text[text.index("## ProstheticGrasp-Reach-v1"):]
+    assert table.index("| strong |") < table.index("| weak |")
     assert "Oracle bound" in text and "93.0 %" in text and "**75 %**" in text and "on solvable reaches" in text
     assert main(["leaderboard", str(tmp_path / "none"), "--out", str(out)]) == 2
-    assert "no score_card.json" in capsys.readouterr().err
+    assert "no score_card.json in it or its subfolders" in capsys.readouterr().err
+    assert main(["leaderboard", str(tmp_path), "--out", str(out)]) == 0  # a folder of card folders
+    assert out.read_text() == text
 
 
 def test_the_docs_leaderboard_is_generated_from_the_committed_cards():
-    folders = sorted(p for p in (DOCS / "data" / "benchmark").iterdir() if (p / "score_card.json").is_file())
-    assert folders, "docs/data/benchmark holds the baselines' score cards"
-    assert (DOCS / "leaderboard.md").read_text() == leaderboard_markdown(read_cards(folders)), (
+    cards = read_cards([DOCS / "data" / "benchmark"])
+    assert len(cards) >= 5, "docs/data/benchmark holds the baselines' score cards"
+    assert (DOCS / "leaderboard.md").read_text() == leaderboard_markdown(cards), (
         "docs/leaderboard.md is not what the cards give: run "
-        "prosthetic-grasp leaderboard docs/data/benchmark/* --out docs/leaderboard.md")
+        "prosthetic-grasp leaderboard docs/data/benchmark --out docs/leaderboard.md")

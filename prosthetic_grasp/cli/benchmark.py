@@ -29,7 +29,8 @@ def benchmark_parser(sub: argparse._SubParsersAction) -> None:
 
 def leaderboard_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("leaderboard", help="one Markdown leaderboard from benchmark score cards")
-    p.add_argument("cards", metavar="CARD_DIR", nargs="+", help="folders written by 'benchmark' (score_card.json)")
+    p.add_argument("cards", metavar="CARD_DIR", nargs="+",
+                   help="folders written by 'benchmark' (score_card.json), or folders of them")
     p.add_argument("--out", type=Path, default=Path("docs/leaderboard.md"), help="the Markdown file to write")
     p.set_defaults(func=cmd_leaderboard)
 
@@ -39,10 +40,10 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
 
     check_file("--out", str(args.out), (".md",))
     try:
-        write_leaderboard([Path(c) for c in args.cards], args.out)
+        n = write_leaderboard([Path(c) for c in args.cards], args.out)
     except LeaderboardError as exc:
         raise UsageError(str(exc)) from None
-    print(f"leaderboard: {args.out} ({len(args.cards)} score cards)")
+    print(f"leaderboard: {args.out} ({n} score cards)")
     return 0
 
 

@@ -32,12 +32,17 @@ class LeaderboardError(ValueError):
 
 
 def read_cards(folders: list[Path]) -> list[dict[str, Any]]:
+    """The score cards of `folders`: each a folder written by `benchmark`, or a folder of such folders (every
+    subfolder with a score_card.json, in name order)."""
     cards = []
     for folder in folders:
         path = folder / "score_card.json"
-        if not path.is_file():
-            raise LeaderboardError(f"{folder}: no score_card.json; write it with 'prosthetic-grasp benchmark'")
-        cards.append(json.loads(path.read_text()))
+        inside = sorted(p / "score_card.json" for p in folder.iterdir() if (p / "score_card.json").is_file()) \
+            if folder.is_dir() and not path.is_file() else []  # fmt: skip
+        if not path.is_file() and not inside:
+            raise LeaderboardError(f"{folder}: no score_card.json in it or its subfolders; write one with "
+                                   "'prosthetic-grasp benchmark'")  # fmt: skip
+        cards += [json.loads(p.read_text()) for p in ([path] if path.is_file() else inside)]
     return cards
 
 
@@ -52,7 +57,7 @@ def leaderboard_markdown(cards: list[dict[str, Any]]) -> str:
     """The page: a table per task (in the registry's order) of every card that scored it."""
     versions = sorted({c["package_version"] for c in cards})
     lines = ["# Leaderboard", "",
-             "Written by `prosthetic-grasp leaderboard docs/data/benchmark/* --out docs/leaderboard.md` from the "
+             "Written by `prosthetic-grasp leaderboard docs/data/benchmark --out docs/leaderboard.md` from the "
              "score cards of `prosthetic-grasp benchmark` ([how to score a controller](benchmark.md), "
              f"[the tasks](tasks.md)); do not edit it by hand. Package version(s) of the cards: {', '.join(versions)}. "
              "95 % Wilson intervals.", ""]  # fmt: skip
@@ -90,6 +95,7 @@ def _overview(cards: list[dict[str, Any]]) -> list[str]:
     scored = [t for t in TASKS if any(e["task"] == t for c in cards for e in c["tasks"])]
     short = [t.removeprefix("ProstheticGrasp-") for t in scored]
     lines = ["| controller | " + " | ".join(short) + " |", "|---|" + "---|" * len(scored)]
+    cards = sorted(cards, key=lambda c: c.get("label", c["controller"]))
     for c in cards:
         rates = {e["task"]: _pct(e, bounds=False) for e in c["tasks"]}
         lines.append(f"| {c.get('label', c['controller'])} | " + " | ".join(rates.get(t, "") for t in scored) + " |")
@@ -99,7 +105,8 @@ def _overview(cards: list[dict[str, Any]]) -> list[str]:
     return lines + [""]
 
 
-def write_leaderboard(folders: list[Path], out: Path) -> str:
-    text = leaderboard_markdown(read_cards(folders))
-    atomic_write_text(out, text)
-    return text
+def write_leaderboard(folders: list[Path], out: Path) -> int:
+    """Write the page from the cards of `folders`; returns how many cards it holds."""
+    cards = read_cards(folders)
+    atomic_write_text(out, leaderboard_markdown(cards))
+    return len(cards)
