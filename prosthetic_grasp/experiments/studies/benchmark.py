@@ -126,13 +126,10 @@ class Controller:
         world, wants = t.env_options(), self._input()
         if self.kind == "human-loso study" and t.split != "subjects":
             raise BenchmarkError(f"{t.id} is not split by subject: a human-loso study scores on the reach tasks")
-        if self.kind == "expert" and world.obs_set == "O6":
-            raise BenchmarkError(f"{t.id} differs from its state task only in the image, which an expert does not "
-                                 "read: score the state task")  # fmt: skip
         if wants.get("hand", world.hand) != world.hand:
             raise BenchmarkError(f"{t.id} fixes hand={world.hand}; {self.spec} was trained with hand={wants['hand']}")
         camera = (wants.get("obs_set", world.obs_set) == "O6", world.obs_set == "O6")
-        if camera[0] != camera[1]:
+        if camera[0] != camera[1]:  # (an expert reads the world, not the observation: it takes every task)
             raise BenchmarkError(f"{t.id} is {'a palm-camera' if camera[1] else 'a state'} task and {self.spec} "
                                  f"reads {'O6' if camera[0] else wants.get('obs_set')}: score it on the "
                                  f"{'camera' if camera[0] else 'state'} tasks")  # fmt: skip
