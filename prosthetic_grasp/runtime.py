@@ -34,7 +34,7 @@ INPUT_NAME: str = "measurement"
 IMAGE_INPUT: str = "image"  # a student's uint8 (batch, height, width, channels)
 SENSED_INPUT: str = "sensed"  # a student's float64 (batch, n_sensed)
 OUTPUT_NAME: str = "command"
-METADATA_KEY: str = "prosthetic_grasp"  # JSON: n_obs, n_act, obs_set, action_mode, source run
+METADATA_KEY: str = "prosthetic_grasp"  # JSON: n_obs, n_act, obs_set, obs_extra, hand, action_mode, source run
 
 
 BACKENDS: tuple[str, ...] = ("onnxruntime", "numpy")

@@ -272,3 +272,11 @@ def test_the_docs_task_page_is_the_registry():
 
     page = Path(__file__).resolve().parents[1] / "docs" / "tasks.md"
     assert page.read_text() == tasks_markdown(), "run python scripts/write_tasks_page.py"
+
+
+def test_the_shipped_example_of_a_labs_controller_is_scored_from_the_repository(tiny_task, tmp_path, monkeypatch):
+    monkeypatch.chdir(Path(__file__).resolve().parents[1])
+    out = tmp_path / "card"
+    assert main(["benchmark", "examples.lab_controller:act", "--tasks", "Tiny", "--out", str(out)]) == 0
+    (entry,) = json.loads((out / "score_card.json").read_text())["tasks"]
+    assert entry["n"] == 4 and entry["successes"] >= 3  # the paper's world: it closes in time (91 of 100 seeds)

@@ -84,9 +84,9 @@ def export_policy(policy: RunPolicy, fmt: str, out: str | Path, source: str = ""
     module = DeployablePolicy(policy).eval()
     cfg = policy.config
     env = policy.env_options
-    metadata = {"n_obs": policy.n_obs, "n_act": policy.n_act, "obs_set": env.obs_set, "obs_clip": module.obs_clip,
-                "layers": cfg["layers"], "action_mode": env.action_mode, "source": source,
-                "seed": cfg.get("seed")}  # fmt: skip
+    metadata = {"n_obs": policy.n_obs, "n_act": policy.n_act, "obs_set": env.obs_set, "obs_extra": env.obs_extra,
+                "hand": env.hand, "obs_clip": module.obs_clip, "layers": cfg["layers"], "action_mode": env.action_mode,
+                "source": source, "seed": cfg.get("seed")}  # fmt: skip
     if residual is not None:
         metadata["residual"] = residual
     if env.obs_history > 1:  # the controller keeps the history: it is fed one frame at a time

@@ -101,9 +101,10 @@ class Controller:
             from prosthetic_grasp.runtime import GraspController
 
             meta = GraspController(self.spec, backend="numpy").metadata
-            keep = ("obs_set", "action_mode", "obs_history", "obs_history_step")
-            student = {"obs_set": "O6"} if meta.get("kind") == "student" else {}
-            return {k: meta[k] for k in keep if k in meta} | student
+            if meta.get("kind") == "student":
+                return {"obs_set": "O6"} | ({"hand": meta["hand"]} if "hand" in meta else {})
+            keep = ("obs_set", "obs_extra", "action_mode", "obs_history", "obs_history_step", "hand")
+            return {"obs_extra": ""} | {k: meta[k] for k in keep if k in meta}  # (files before 2026-12-24: no extras)
         return {}
 
     def trained_on(self, t: Task) -> set[str] | None:
@@ -262,6 +263,23 @@ def _unit_rows(t: Task, unit: str, world: EnvOptions, policies: list[tuple[str, 
     return rows
 
 
+def check_input_size(controller: Controller, t: Task) -> None:
+    """BenchmarkError when an exported controller reads another number of values than the task's observation."""
+    from prosthetic_grasp.runtime import GraspController
+
+    world = controller.world(t)
+    if world.obs_set == "O6":
+        return
+    want = GraspController(controller.spec, backend="numpy").n_obs
+    env = ProstheticGraspEnv(world)
+    got = int(np.prod(env.observation_space.shape or (0,)))
+    env.close()
+    if got != want:
+        raise BenchmarkError(f"{controller.spec} reads {want} values and {t.id} gives {got} ({world.obs_set}, "
+                             f"obs_extra={world.obs_extra!r}): export the run again with this version, whose "
+                             "files name their observation extras")  # fmt: skip
+
+
 def probe(controller: Controller, t: Task) -> None:
     """A lab's callable called once on the task's first observation: BenchmarkError, before any episode, when it
     raises or its action has the wrong size or is not finite."""
@@ -323,6 +341,9 @@ def plan_benchmark(spec: str, names: str, out: Path, label: str = "", note: str 
     if controller.kind == "callable":
         for t in tasks:
             probe(controller, t)
+    if controller.kind == "onnx":
+        for t in tasks:
+            check_input_size(controller, t)
     identity = out / "controller.json"
     if identity.exists() and json.loads(identity.read_text())["controller"] != spec:
         raise BenchmarkError(f"{out} holds the score of {json.loads(identity.read_text())['controller']}; "
