@@ -280,3 +280,13 @@ def test_the_shipped_example_of_a_labs_controller_is_scored_from_the_repository(
     assert main(["benchmark", "examples.lab_controller:act", "--tasks", "Tiny", "--out", str(out)]) == 0
     (entry,) = json.loads((out / "score_card.json").read_text())["tasks"]
     assert entry["n"] == 4 and entry["successes"] >= 3  # the paper's world: it closes in time (91 of 100 seeds)
+
+
+@pytest.mark.slow
+def test_the_scorer_runs_its_units_on_ray_too(tmp_path):
+    pytest.importorskip("ray")
+    for engine in ("local", "ray"):
+        argv = ["benchmark", "paper", "--tasks", "Paper-v1", "--workers", "2", "--engine", engine]
+        assert main([*argv, "--out", str(tmp_path / engine)]) == 0
+    local, ray = (json.loads((tmp_path / e / "score_card.json").read_text())["tasks"] for e in ("local", "ray"))
+    assert local == ray

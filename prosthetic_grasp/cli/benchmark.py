@@ -20,6 +20,10 @@ def benchmark_parser(sub: argparse._SubParsersAction) -> None:
                    help=f"comma-separated task names, short (Paper, Reach-v1) or full ({', '.join(TASKS)}), or "
                    "all: every task the controller can take")  # fmt: skip
     p.add_argument("--workers", type=positive_int, default=1, help="parallel units (a subject, an item, 25 seeds)")
+    p.add_argument("--engine", default="local", choices=["local", "ray"],
+                   help="local: the process pool; ray: Ray tasks, here or on --address (pip install "
+                   "'prosthetic-grasp[ray]')")  # fmt: skip
+    p.add_argument("--address", default=None, help="with --engine ray: join this Ray cluster (HOST:PORT or auto)")
     p.add_argument("--out", type=Path, default=None, help="score card folder (default runs/benchmark/<policy>)")
     p.add_argument("--label", default="", help="the controller's name on a leaderboard (default: POLICY's name)")
     p.add_argument("--note", default="", help="what the controller is, in a sentence, for the leaderboard")
@@ -56,8 +60,12 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         plan_benchmark,
         run_benchmark,
     )
+    from prosthetic_grasp.experiments.studies.ray_engine import RayEngineError
 
-    check_workers(args.workers)
+    if args.engine != "ray" or args.address is None:  # a cluster may offer more CPUs than this machine
+        check_workers(args.workers)
+    if args.address and args.engine != "ray":
+        raise UsageError("--address joins a Ray cluster: add --engine ray")
     name = Path(args.policy.rstrip("/")).name.replace(":", "-") or "policy"
     out = args.out or Path("runs/benchmark") / name
     try:
@@ -66,7 +74,10 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         raise UsageError(str(exc).splitlines()[0]) from None
     try:
         with tqdm(total=len(plan.jobs), unit="unit", desc="benchmark") as bar:
-            card = run_benchmark(plan, args.workers, on_done=lambda i, rows: bar.update())
+            card = run_benchmark(plan, args.workers, on_done=lambda i, rows: bar.update(), engine=args.engine,
+                                 address=args.address)  # fmt: skip
+    except RayEngineError as exc:
+        raise UsageError(str(exc)) from None
     except ControllerCrashed as crash:  # the lab's traceback, then one line; finished units stay, no card
         print(str(crash), file=sys.stderr)
         print(f"prosthetic-grasp benchmark: error: {str(crash).splitlines()[0]} (the units already scored are kept "

@@ -353,9 +353,14 @@ def plan_benchmark(spec: str, names: str, out: Path, label: str = "", note: str 
 
 
 def run_benchmark(
-    plan: BenchmarkPlan, workers: int = 1, on_done: Callable[[int, Any], None] | None = None
+    plan: BenchmarkPlan,
+    workers: int = 1,
+    on_done: Callable[[int, Any], None] | None = None,
+    engine: str = "local",
+    address: str | None = None,
 ) -> dict[str, Any]:
-    """Score the plan's units (each written as it finishes), then write score_card.json and .md; returns the card."""
+    """Score the plan's units (each written as it finishes), on the local process pool or on Ray (`engine`, with
+    `address` a cluster to join), then write score_card.json and .md; returns the card."""
     out, spec, kind = plan.out, plan.controller.spec, plan.controller.kind
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "controller.json", json.dumps({"controller": spec, "kind": kind}) + "\n")
@@ -368,7 +373,12 @@ def run_benchmark(
         if on_done is not None:
             on_done(i, rows)
 
-    map_in_processes(score_unit, plan.jobs, workers, save)
+    if engine == "ray":
+        from prosthetic_grasp.experiments.studies.ray_engine import map_on_ray
+
+        map_on_ray(score_unit, plan.jobs, workers, address, save)
+    else:
+        map_in_processes(score_unit, plan.jobs, workers, save)
     cards = []
     for t in plan.tasks:
         rows = [r for u in units(t) for r in csv.DictReader((out / t.id / f"{u}.csv").open())]

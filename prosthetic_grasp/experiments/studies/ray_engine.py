@@ -110,3 +110,37 @@ def run_ray(
     finally:
         ray.shutdown()
     return results
+
+
+def map_on_ray(
+    function: Callable[..., Any],
+    jobs: list[tuple[Any, ...]],
+    workers: int,
+    address: str | None = None,
+    on_done: Callable[[int, Any], None] | None = None,
+) -> list[Any]:
+    """`function(*job)` for every job as Ray tasks of one CPU each (the process pool's `map_in_processes` on a
+    cluster); `on_done(index, result)` here as each finishes. An exception in a task is raised here."""
+    if not jobs:
+        return []
+    connect(address, workers)
+    import ray
+
+    try:
+        remote = ray.remote(num_cpus=1)(function)
+        index = {remote.remote(*job): i for i, job in enumerate(jobs)}
+        results: dict[int, Any] = {}
+        pending = list(index)
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            for ref in done:
+                try:
+                    results[index[ref]] = ray.get(ref)
+                except ray.exceptions.RayTaskError as exc:  # the task's own exception, not Ray's wrapper
+                    cause = getattr(exc, "cause", None)
+                    raise (cause if isinstance(cause, Exception) else exc) from None
+                if on_done is not None:
+                    on_done(index[ref], results[index[ref]])
+    finally:
+        ray.shutdown()
+    return [results[i] for i in range(len(jobs))]
