@@ -73,7 +73,8 @@ def make_peer(peer: str, env: ProstheticGraspEnv, seed: int):  # noqa: ANN201 - 
     return SB3SAC("MlpPolicy", env, tau=0.01, policy_kwargs=kwargs, **common)
 
 
-def sb3(frames: int, test_every: int = 0, final_episodes: int = 0, seed: int = 0, peer: str = "sb3") -> float:
+def sb3(frames: int, test_every: int = 0, final_episodes: int = 0, seed: int = 0, peer: str = "sb3",
+        save: Path | None = None) -> float:  # fmt: skip
     """A peer's agent frames per second; with `test_every`, also tests like ours and stops at 95 % success."""
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -125,6 +126,10 @@ def sb3(frames: int, test_every: int = 0, final_episodes: int = 0, seed: int = 0
     t0 = time.perf_counter()
     model.learn(total_timesteps=frames, callback=ExpertSteps())
     fps = model.num_timesteps / (time.perf_counter() - t0)
+    if save is not None:  # the policy where it stopped, for examples/sb3_controller.py and the benchmark
+        save.parent.mkdir(parents=True, exist_ok=True)
+        model.save(str(save), exclude=["replay_buffer"])
+        print(f"saved {peer}'s model: {save}")
     if final_episodes:
         wins = []
         for i in range(final_episodes):
@@ -210,6 +215,8 @@ def main() -> None:
     p.add_argument("--preset", default="fast", choices=list(learning.SETTINGS),
                    help="with --seeds: our run, a setting of benchmarks/learning.py (a preset or an ablation)")
     p.add_argument("--out", type=Path, default=Path("runs/benchmark-vs-sb3"), help="with --seeds: where runs go")
+    p.add_argument("--save-model", type=Path, default=None,
+                   help="with --to-target and one --seed: save the peer's model (SB3 .zip) where it stopped")
     p.add_argument("--peers", nargs="+", default=["sb3"], choices=list(PEERS),
                    help="with --to-target: the peers (sb3: SAC 2 x 256; sb3-h128; crossq-h128; crossq: its defaults)")
     args = p.parse_args()
@@ -221,7 +228,8 @@ def main() -> None:
         print(f"machine: {describe_machine()}, torch threads 1")
         print("command: python benchmarks/train_vs_sb3.py " + " ".join(sys.argv[1:]))
         (peer,) = args.peers
-        fps = sb3(args.to_target, test_every=args.test_every, final_episodes=100, seed=args.seed, peer=peer)
+        fps = sb3(args.to_target, test_every=args.test_every, final_episodes=100, seed=args.seed, peer=peer,
+                  save=args.save_model)
         print(f"{peer} stopped; {fps:.1f} agent frames/s")
         return
     fps_sb3 = fps_ours = 0.0

@@ -6,6 +6,7 @@ from dataclasses import fields
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 import prosthetic_grasp  # noqa: F401 - registers the tasks
@@ -290,3 +291,15 @@ def test_the_scorer_runs_its_units_on_ray_too(tmp_path):
         assert main([*argv, "--out", str(tmp_path / engine)]) == 0
     local, ray = (json.loads((tmp_path / e / "score_card.json").read_text())["tasks"] for e in ("local", "ray"))
     assert local == ray
+
+
+def test_the_sb3_example_controller_acts_on_state_observations_with_or_without_touch(monkeypatch):
+    pytest.importorskip("stable_baselines3")
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parents[1]))
+    from examples import sb3_controller
+    from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+
+    for world in ("ProstheticGrasp-Paper-v1", "ProstheticGrasp-Prosthesis-v1"):
+        obs, _ = ProstheticGraspEnv(TASKS[world].env_options()).reset(seed=0)
+        action = np.asarray(sb3_controller.act(obs))
+        assert action.shape == (1,) and np.all(np.abs(action) <= 1)
