@@ -39,7 +39,8 @@ class Task:
         experiments/studies/robustness.py's GRID, pinned with the task by tests/data/tasks.json).
     episodes: per group (the world's seeds in chunks, or per item); a reach task tries every reach once.
     seed: the first episode's seed (REACH_SEED for the reach tasks).
-    oracle: the package asset (env/assets/oracle/) of the per-reach oracle table, where the task has one.
+    oracle: the package asset (env/assets/oracle/) of the oracle table, per reach or per item and seed, where the
+        task has one.
     """
 
     id: str
@@ -94,7 +95,7 @@ TASKS: dict[str, Task] = {t.id: t for t in (
          _PROSTHESIS, split="subjects", seed=REACH_SEED, oracle="prosthesis-v1.csv"),  # fmt: skip
     Task("ProstheticGrasp-YCB-v1", "20 YCB items on minimum-jerk reaches, 30 episodes an item; 6 items held out",
          {"objects": "ycb"}, split="objects", train=YCB_TRAIN,
-         held_out=YCB_HELD_OUT, episodes=30),  # fmt: skip
+         held_out=YCB_HELD_OUT, episodes=30, oracle="ycb-v1.csv"),  # fmt: skip
     Task("ProstheticGrasp-Robust-v1", "the paper's world and 14 perturbation families at 3 levels each (object "
          "size, mass, friction and shape, the start, the reach's timing, tremor, sensor noise and delay, weaker "
          "fingers, YCB items), 30 episodes a cell", split="cells", episodes=30, families=ROBUST_FAMILIES),
@@ -126,9 +127,10 @@ def tasks_markdown() -> str:
             unit = {"objects": " an item", "cells": " a cell"}.get(t.split, "")
             protocol = f"{t.episodes} episodes{unit}, seeds {t.seed:,} + i"
         options = ", ".join(f"`{k}={v!r}`" for k, v in t.options.items()) or "none (the paper's world)"
+        bound = f"the oracle of 48 scripted variants (env/assets/oracle/{t.oracle})" if t.oracle else "none"
         lines += [f"## {t.id}", "", f"{t.summary[0].upper()}{t.summary[1:]}.", "",
                   f"- options: {options}", f"- split: {split}", f"- protocol: {protocol}; {t.interval} intervals",
-                  f"- bound: {'the per-reach oracle (env/assets/oracle/' + t.oracle + ')' if t.oracle else 'none'}",
+                  f"- bound: {bound}",
                   "", "```bash", f"prosthetic-grasp benchmark POLICY --tasks {t.id}", "```", ""]  # fmt: skip
     return "\n".join(lines)
 

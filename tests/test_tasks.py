@@ -303,3 +303,13 @@ def test_the_sb3_example_controller_acts_on_state_observations_with_or_without_t
         obs, _ = ProstheticGraspEnv(TASKS[world].env_options()).reset(seed=0)
         action = np.asarray(sb3_controller.act(obs))
         assert action.shape == (1,) and np.all(np.abs(action) <= 1)
+
+
+def test_the_ycb_oracle_table_is_the_familys_outcome_on_the_tasks_own_episodes():
+    from prosthetic_grasp.experiments.studies.solvability import object_outcomes
+
+    t = TASKS["ProstheticGrasp-YCB-v1"]
+    rows = read_table(ORACLE_DIR / t.oracle)
+    assert len(rows) == 30 * 20 and {int(r["seed"]) for r in rows} == set(range(t.seed, t.seed + t.episodes))
+    row = next(r for r in rows if r["object"] == "mug" and int(r["seed"]) == t.seed + 7)
+    assert object_outcomes(t.env_options(), "mug", t.seed + 7)["successes"] == row["successes"]

@@ -81,7 +81,7 @@ def leaderboard_markdown(cards: list[dict[str, Any]]) -> str:
             lines.append("| " + " | ".join(row) + " |")
         oracle = next((e["oracle"] for _, e in entries if e.get("oracle")), None)
         if oracle:
-            lines += ["", "Oracle bound (on each reach the best of the 48 scripted variants, from the table shipped "
+            lines += ["", "Oracle bound (on each episode the best of the 48 scripted variants, from the table shipped "
                       f"with the task): {_pct(oracle, bounds=False)}."]  # fmt: skip
         if task_id in PUBLISHED:
             figure, conditions = PUBLISHED[task_id]

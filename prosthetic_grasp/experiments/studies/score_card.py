@@ -24,20 +24,26 @@ def _rate(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     return {"successes": k, "n": n, "rate": k / n if n else float("nan"), "ci95": list(wilson_interval(k, n))}
 
 
-def _oracle(t: Task, rows: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
+def solvable_flags(t: Task, rows: Sequence[dict[str, Any]]) -> list[bool] | None:
+    """Per scored episode, whether some scripted variant grasps it (the task's shipped oracle table: by recording
+    for the reach tasks, by item and seed for the YCB task); None where the task has no table."""
     if not t.oracle:
         return None
-    table = {r["reach"]: r for r in read_table(ORACLE_DIR / t.oracle)}
-    solvable = [{"success": int(table[r["episode"]]["solvable"])} for r in rows]
-    return _rate(solvable)
+    table = read_table(ORACLE_DIR / t.oracle)
+    if t.split == "objects":
+        by_episode = {(r["object"], int(r["seed"])): r["solvable"] for r in table}
+        return [by_episode[(str(r["unit"]), int(r["seed"]))] for r in rows]
+    by_reach = {r["reach"]: r["solvable"] for r in table}
+    return [by_reach[str(r["episode"])] for r in rows]
 
 
-def _solvable(t: Task, rows: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
-    """Success on the reaches some scripted variant grasps (the terms of the authors' follow-up's 75 %)."""
-    if not t.oracle:
-        return None
-    table = {r["reach"]: r for r in read_table(ORACLE_DIR / t.oracle)}
-    return _rate([r for r in rows if table[r["episode"]]["solvable"]])
+def _oracle(flags: list[bool] | None) -> dict[str, Any] | None:
+    return None if flags is None else _rate([{"success": int(f)} for f in flags])
+
+
+def _solvable(rows: Sequence[dict[str, Any]], flags: list[bool] | None) -> dict[str, Any] | None:
+    """Success on the episodes some scripted variant grasps (the terms of the authors' follow-up's 75 %)."""
+    return None if flags is None else _rate([r for r, f in zip(rows, flags) if f])
 
 
 def task_card(t: Task, rows: Sequence[dict[str, Any]], trained_on: set[str] | None = None) -> dict[str, Any]:
@@ -45,16 +51,21 @@ def task_card(t: Task, rows: Sequence[dict[str, Any]], trained_on: set[str] | No
 
     A unit is held out when the task holds it out (the YCB task's items) or, on a task split by subject, when the
     controller did not train on it; `held_out` and `trained_on` pool each kind where the card has both."""
+    flags = solvable_flags(t, rows)
     by_unit: dict[str, list[dict[str, Any]]] = {}
-    for r in rows:
+    oracle_by_unit: dict[str, list[bool]] = {}
+    for i, r in enumerate(rows):
         by_unit.setdefault(str(r["unit"]), []).append(r)
+        if flags is not None:
+            oracle_by_unit.setdefault(str(r["unit"]), []).append(flags[i])
     outcomes = Counter(r["outcome"] for r in rows)
     card: dict[str, Any] = {
         "task": t.id, "version": t.version, "summary": t.summary, "interval": t.interval, **_rate(rows),
         "failures": {o: outcomes.get(o, 0) for o in OUTCOMES[1:]},
-        "units": {u: {**_rate(rs), "held_out": _held_out(t, u, trained_on)} for u, rs in by_unit.items()},
-        "oracle": _oracle(t, rows),
-        "solvable": _solvable(t, rows),
+        "units": {u: {**_rate(rs), "held_out": _held_out(t, u, trained_on),
+                      "oracle": _oracle(oracle_by_unit.get(u))} for u, rs in by_unit.items()},
+        "oracle": _oracle(flags),
+        "solvable": _solvable(rows, flags),
         "trained_on_units": None if trained_on is None else sorted(trained_on & set(by_unit)),
     }  # fmt: skip
     held = {u for u in by_unit if card["units"][u]["held_out"]}
@@ -87,8 +98,9 @@ def card_markdown(card: dict[str, Any]) -> str:
         lines.append(f"| {c['task']} | {_pct(c)} | {oracle} | "
                      f"{f['knocked over']} / {f['never lifted']} / {f['lifted, then dropped']} |")  # fmt: skip
     for c in card["tasks"]:
-        lines += ["", f"## {c['task']}: {c['summary']}", "", "| unit | success |", "|---|---|"]
-        lines += [f"| {u}{' (held out)' if e['held_out'] else ''} | {_pct(e)} |" for u, e in c["units"].items()]
+        lines += ["", f"## {c['task']}: {c['summary']}", "", "| unit | success | oracle bound |", "|---|---|---|"]
+        lines += [f"| {u}{' (held out)' if e['held_out'] else ''} | {_pct(e)} | "
+                  f"{_pct(e['oracle']) if e.get('oracle') else '-'} |" for u, e in c["units"].items()]  # fmt: skip
         if "held_out" in c:
             lines += ["", f"Held out: {_pct(c['held_out'])}; trained on: {_pct(c['trained_on'])}."]
         if c["trained_on_units"]:
