@@ -8,7 +8,8 @@ A task's definition never changes once released: a change is a new version, and 
 would move a released task fails the tests instead of passing silently.
 
 Version history:
-- v1 (2026-12-24, package 0.4.0): Paper, Reach, Prosthesis, YCB, Robust, Paper-Camera, Prosthesis-Camera.
+- v1 (2026-12-24, package 0.4.0): Paper, Reach, Prosthesis, YCB, Robust, Robust-Camera, Paper-Camera,
+  Prosthesis-Camera.
 - ProstheticGrasp-v0 (since 0.1) is the paper's world with any keyword on top; it stays registered as it was.
 """
 
@@ -82,6 +83,9 @@ ROBUST_FAMILIES: tuple[str, ...] = (
 )  # fmt: skip
 """The robustness grid's families that change the world a state policy acts in (not the camera's image)."""
 
+CAMERA_FAMILIES: tuple[str, ...] = ("lighting", "colours", "image_noise", "camera_mount", "table_pattern")
+"""The robustness grid's families that change only the palm camera's image."""
+
 # The prosthesis world of 2026-12-24 (WORLDS["prosthesis"] in env/options.py), written out: a task keeps its values
 # when the named world moves on.
 _PROSTHESIS = {"transport": "human", "closing_time": 0.8, "obs_extra": "touch", "user": "waits", "carry": "compliant"}
@@ -99,6 +103,10 @@ TASKS: dict[str, Task] = {t.id: t for t in (
     Task("ProstheticGrasp-Robust-v1", "the paper's world and 14 perturbation families at 3 levels each (object "
          "size, mass, friction and shape, the start, the reach's timing, tremor, sensor noise and delay, weaker "
          "fingers, YCB items), 30 episodes a cell", split="cells", episodes=30, families=ROBUST_FAMILIES),
+    Task("ProstheticGrasp-Robust-Camera-v1", "the paper's world through the palm camera (O6), and the 5 families "
+         "that change only what the camera sees (lighting, colours, image noise, the camera's mount, the table's "
+         "pattern) at 3 levels each, 30 episodes a cell", {"obs_set": "O6"}, split="cells", episodes=30,
+         families=CAMERA_FAMILIES),
     Task("ProstheticGrasp-Paper-Camera-v1", "the paper's world seen through the palm camera (O6), 100 episodes",
          {"obs_set": "O6"}),
     Task("ProstheticGrasp-Prosthesis-Camera-v1", "the prosthesis world through the palm camera (O6, whose sensed "

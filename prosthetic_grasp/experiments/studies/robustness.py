@@ -25,6 +25,7 @@ from prosthetic_grasp.experiments.plots import plt, save_figure
 from prosthetic_grasp.experiments.rollout import Policy, run_episode
 from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
 from prosthetic_grasp.expert.scripted_expert import make_expert
+from prosthetic_grasp.tasks import CAMERA_FAMILIES
 
 # family -> levels 1..3 as (label, randomization options or environment arguments).
 GRID: dict[str, list[tuple[str, dict[str, Any]]]] = {
@@ -76,8 +77,8 @@ GRID: dict[str, list[tuple[str, dict[str, Any]]]] = {
 """The perturbation families of `evaluate --robustness` and their levels, mild to severe; `objects` draws items of
 the YCB catalogue (env/objects.py) instead of the paper's cylinder."""
 
-CAMERA_FAMILIES = ("lighting", "colours", "image_noise", "camera_mount", "table_pattern")
-"""Families that change only what a camera sees: in the grid of a palm-camera (O6) policy only."""
+# CAMERA_FAMILIES (prosthetic_grasp/tasks.py, its one owner): the families that change only what a camera sees, in
+# the grid of a palm-camera (O6) policy only.
 
 ENV_ARGUMENTS = ("start_radius", "start_angle", "objects", "subjects")  # levels that are environment arguments
 
