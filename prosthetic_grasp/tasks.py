@@ -25,7 +25,6 @@ ENTRY_POINT = "prosthetic_grasp.env.grasp_env:ProstheticGraspEnv"
 REACH_SEED = 70_000_000
 """A reach task's recording i (in the order of the shipped recordings) is tried once, at the grasp point of seed
 REACH_SEED + i: the seeds of `prosthetic-grasp solvable`, so a score lines up reach by reach with the oracle."""
-SPLITS: tuple[str, ...] = ("", "subjects", "objects", "cells")
 
 
 @dataclass(frozen=True)

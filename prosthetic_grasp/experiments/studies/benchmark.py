@@ -19,6 +19,7 @@ import sys
 import traceback
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -60,7 +61,7 @@ class Controller:
 
     spec: str
 
-    @property
+    @cached_property
     def kind(self) -> str:
         if (Path(self.spec) / "sweep.json").is_file():
             if json.loads((Path(self.spec) / "sweep.json").read_text()).get("experiment") != "human-loso":
@@ -83,8 +84,9 @@ class Controller:
         trials = sorted((Path(self.spec) / "trials").glob(f"{FOLD_PREFIX}{subject}-seed*"))
         return [(t.name, t) for t in trials if (t / "policy.pt").is_file()]
 
-    def _input(self) -> dict[str, Any]:
-        """The observation options the controller reads (empty: it takes the task's)."""
+    @cached_property
+    def inputs(self) -> dict[str, Any]:
+        """The observation options the controller reads (empty: it takes the task's); read from its files once."""
         if self.kind in ("run directory", "human-loso study"):
             from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
 
@@ -124,7 +126,7 @@ class Controller:
 
     def world(self, t: Task) -> EnvOptions:
         """The task's world with the controller's observation; BenchmarkError when it cannot take the task."""
-        world, wants = t.env_options(), self._input()
+        world, wants = t.env_options(), dict(self.inputs)
         if self.kind == "human-loso study" and t.split != "subjects":
             raise BenchmarkError(f"{t.id} is not split by subject: a human-loso study scores on the reach tasks")
         if wants.get("hand", world.hand) != world.hand:
@@ -352,6 +354,11 @@ def plan_benchmark(spec: str, names: str, out: Path, label: str = "", note: str 
     return BenchmarkPlan(controller, tasks, skipped, out, jobs, label or Path(spec.rstrip("/")).name, note)
 
 
+def _read_unit(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
 def run_benchmark(
     plan: BenchmarkPlan,
     workers: int = 1,
@@ -381,7 +388,7 @@ def run_benchmark(
         map_in_processes(score_unit, plan.jobs, workers, save)
     cards = []
     for t in plan.tasks:
-        rows = [r for u in units(t) for r in csv.DictReader((out / t.id / f"{u}.csv").open())]
+        rows = [r for u in units(t) for r in _read_unit(out / t.id / f"{u}.csv")]
         cards.append(task_card(t, rows, plan.controller.trained_on(t)))
     card = {"controller": spec, "label": plan.label, "note": plan.note, "kind": kind, "package_version": __version__,
             "tasks": cards, "not_applicable": plan.not_applicable}  # fmt: skip

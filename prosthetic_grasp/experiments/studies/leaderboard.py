@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from prosthetic_grasp.experiments.atomic_files import atomic_write_text
+from prosthetic_grasp.experiments.studies.score_card import percent
 from prosthetic_grasp.tasks import TASKS
 
 PUBLISHED: dict[str, tuple[str, str]] = {
@@ -46,13 +47,6 @@ def read_cards(folders: list[Path]) -> list[dict[str, Any]]:
     return cards
 
 
-def _pct(entry: dict[str, Any] | None, bounds: bool = True) -> str:
-    if not entry or not entry["n"]:
-        return ""
-    lo, hi = entry["ci95"]
-    return f"{100 * entry['rate']:.1f} %" + (f" [{100 * lo:.1f}, {100 * hi:.1f}]" if bounds else "")
-
-
 def leaderboard_markdown(cards: list[dict[str, Any]]) -> str:
     """The page: a table per task (in the registry's order) of every card that scored it."""
     versions = sorted({c["package_version"] for c in cards})
@@ -74,15 +68,15 @@ def leaderboard_markdown(cards: list[dict[str, Any]]) -> str:
         lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for card, e in entries:
             f = e["failures"]
-            held = _pct(e.get("held_out")) or ("all" if any(u["held_out"] for u in e["units"].values()) else "-")
-            row = [card.get("label", card["controller"]), card["kind"], _pct(e), str(e["n"])]
-            row += [_pct(e.get("solvable"))] if reach else []
+            held = percent(e.get("held_out")) or ("all" if any(u["held_out"] for u in e["units"].values()) else "-")
+            row = [card.get("label", card["controller"]), card["kind"], percent(e), str(e["n"])]
+            row += [percent(e.get("solvable"))] if reach else []
             row += [held, f"{f['knocked over']} / {f['never lifted']} / {f['lifted, then dropped']}"]
             lines.append("| " + " | ".join(row) + " |")
         oracle = next((e["oracle"] for _, e in entries if e.get("oracle")), None)
         if oracle:
             lines += ["", "Oracle bound (on each episode the best of the 48 scripted variants, from the table shipped "
-                      f"with the task): {_pct(oracle, bounds=False)}."]  # fmt: skip
+                      f"with the task): {percent(oracle, bounds=False)}."]  # fmt: skip
         if task_id in PUBLISHED:
             figure, conditions = PUBLISHED[task_id]
             lines += ["", f"Published: **{figure}**, {conditions}."]
@@ -97,7 +91,7 @@ def _overview(cards: list[dict[str, Any]]) -> list[str]:
     lines = ["| controller | " + " | ".join(short) + " |", "|---|" + "---|" * len(scored)]
     cards = sorted(cards, key=lambda c: c.get("label", c["controller"]))
     for c in cards:
-        rates = {e["task"]: _pct(e, bounds=False) for e in c["tasks"]}
+        rates = {e["task"]: percent(e, bounds=False) for e in c["tasks"]}
         lines.append(f"| {c.get('label', c['controller'])} | " + " | ".join(rates.get(t, "") for t in scored) + " |")
     lines += ["", "The controllers:", ""]
     lines += [f"- **{c.get('label', c['controller'])}** ({c['kind']}): {c.get('note') or c['controller']}"

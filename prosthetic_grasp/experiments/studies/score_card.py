@@ -81,9 +81,18 @@ def _held_out(t: Task, unit: str, trained_on: set[str] | None) -> bool:
     return t.split == "subjects" and trained_on is not None and unit not in trained_on
 
 
-def _pct(entry: dict[str, Any]) -> str:
+def percent(entry: dict[str, Any] | None, bounds: bool = True, counts: bool = False) -> str:
+    """A rate of the card as text: "93.8 %", with its 95 % interval and its successes/episodes if asked; empty for
+    no rate."""
+    if not entry or not entry["n"]:
+        return ""
     lo, hi = entry["ci95"]
-    return f"{100 * entry['rate']:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] ({entry['successes']}/{entry['n']})"
+    text = f"{100 * entry['rate']:.1f} %" + (f" [{100 * lo:.1f}, {100 * hi:.1f}]" if bounds else "")
+    return text + (f" ({entry['successes']}/{entry['n']})" if counts else "")
+
+
+def _pct(entry: dict[str, Any]) -> str:
+    return percent(entry, counts=True)
 
 
 def card_markdown(card: dict[str, Any]) -> str:
