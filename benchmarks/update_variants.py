@@ -99,8 +99,8 @@ class StackedCritics(nn.Module):
         return h.squeeze(-1)
 
 
-def torch_variant(name: str, hidden: int) -> tuple[Callable[[Batch], object], float]:
-    """An update function for a variant, and the seconds its first calls took (the compile time where any)."""
+def torch_variant(name: str, hidden: int) -> Callable[[Batch], object]:
+    """An update function for a variant (the caller times its first calls: the compile time, where any)."""
     agent = fast_agent(hidden)
     lr = agent.settings.lr
     if name in ("foreach Adam", "for-loop Adam"):
@@ -113,7 +113,7 @@ def torch_variant(name: str, hidden: int) -> tuple[Callable[[Batch], object], fl
         agent.q_opt = torch.optim.Adam(agent.q.parameters(), lr=lr, fused=True)
     elif name.startswith("compile "):
         agent.losses = torch.compile(agent.losses, mode=name.removeprefix("compile "))  # type: ignore[method-assign]
-    return agent.update, 0.0
+    return agent.update
 
 
 def jax_update(hidden: int, batch: Batch) -> Callable[[], None]:
@@ -247,7 +247,7 @@ def main() -> None:
         fns: dict[str, tuple[Callable[[], object], Callable[[], None] | None]] = {}
         built: dict[str, float] = {}
         for name in variants:
-            update, _ = torch_variant(name, hidden)
+            update = torch_variant(name, hidden)
             t0 = time.perf_counter()
             for _ in range(3):  # the first calls build what compiles
                 update(batch)
