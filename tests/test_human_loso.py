@@ -94,9 +94,14 @@ def test_loso_on_a_lab_directory_reports_per_subject_and_resumes(lab, tmp_path, 
         assert entry["fold_rule"]["rate"] == float(mine["successes"][chosen] == "1")
         rule = max(entry["expert"]["rate"], entry["fold_rule"]["rate"])
         assert (subject in summary["folds_below_the_rule"]) == (entry["learned"]["ci95"][1] < rule)
+        gap = entry["learned_minus_rule"]  # the difference's own interval holds it
+        assert gap["difference"] == entry["learned"]["rate"] - rule
+        assert gap["ci95"][0] <= gap["difference"] <= gap["ci95"][1]
+        assert (subject in summary["folds_below_the_rule_by_difference"]) == (gap["ci95"][1] < 0)
     table = (out / "loso.md").read_text()
     assert "\n| 01 | 1 |" in table and "\n| 02 | 1 |" in table and "mean over the 2 tested folds" in table
-    assert "of 2 folds" in table and "fixed rule chosen on the fold's training subjects" in table
+    assert "of 2 folds" in table and "Newcombe" in table
+    assert "fixed rule chosen on the fold's training subjects" in table
     assert (out / "loso.png").stat().st_size > 0
     before = {p: p.stat().st_mtime_ns for p in out.rglob("held_out.csv")}
     assert main(argv) == 0  # everything is done: nothing is trained or tested again

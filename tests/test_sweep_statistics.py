@@ -5,7 +5,11 @@ import pytest
 from rliable import library as rly
 from rliable import metrics
 
-from prosthetic_grasp.experiments.studies.sweep_statistics import interval_estimates, wilson_interval
+from prosthetic_grasp.experiments.studies.sweep_statistics import (
+    difference_interval,
+    interval_estimates,
+    wilson_interval,
+)
 
 
 def _rliable(scores: dict[str, np.ndarray]) -> dict[str, dict]:
@@ -43,3 +47,12 @@ def test_wilson_interval_holds_the_rate_and_stays_in_0_1():
     for n in range(1, 300):  # exactly 1 and 0 at every size: a perfect record is never below a perfect rule
         assert wilson_interval(n, n)[1] == 1.0 and wilson_interval(0, n)[0] == 0.0
     assert all(np.isnan(wilson_interval(0, 0)))
+
+
+def test_difference_interval_is_newcombes_method_10():
+    # Newcombe (Stat. Med. 17:873, 1998), Table II, example (a): 56/70 - 48/80 = 0.2, interval 0.0524 to 0.3339
+    low, high = difference_interval(56, 70, 48, 80)
+    assert round(low, 4) == 0.0524 and round(high, 4) == 0.3339
+    # a rule that grasped all 64 against 186 of 192: below, but not by more than the difference's interval
+    low, high = difference_interval(186, 192, 64, 64)
+    assert low < 186 / 192 - 1 < 0 < high

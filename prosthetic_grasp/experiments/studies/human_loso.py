@@ -34,7 +34,7 @@ from prosthetic_grasp.experiments.studies.solvability import (
     read_table,
 )
 from prosthetic_grasp.experiments.studies.study import Plan, StudyReport
-from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
+from prosthetic_grasp.experiments.studies.sweep_statistics import difference_interval, wilson_interval
 from prosthetic_grasp.experiments.studies.sweeps import Trial, trial_config, trial_dir
 from prosthetic_grasp.experiments.training.run_dir import POLICY_FILES
 from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, member_index
@@ -206,6 +206,11 @@ def _member(expert: str) -> int:
     return member_index(EXPERT_PRESETS[expert])
 
 
+def _count(rate: dict[str, Any]) -> tuple[int, int]:
+    """(successes, episodes) of a `_rate`."""
+    return int(round(rate["rate"] * rate["n"])), rate["n"]
+
+
 def _rate(successes: Sequence[float]) -> dict[str, Any]:
     k, n = int(round(sum(successes))), len(successes)
     return {"rate": k / n if n else None, "ci95": list(wilson_interval(k, n)), "n": n}
@@ -253,13 +258,18 @@ def loso_summary(out: Path, trials: Sequence[Trial], base: dict[str, Any], test:
         subjects[subject] = entry
     tested = [e for e in subjects.values() if e["learned"]["n"] and "oracle" in e]  # folds with every column
     for e in tested:  # below the better fixed rule by more than the learned rate's own 95 % interval?
-        rule = max(e["expert"]["rate"], e.get("fold_rule", e["expert"])["rate"])
-        e["below_the_rule"] = bool(e["learned"]["ci95"][1] < rule)
+        rule = max((e["expert"], e.get("fold_rule", e["expert"])), key=lambda r: r["rate"])
+        e["below_the_rule"] = bool(e["learned"]["ci95"][1] < rule["rate"])
+        # ... or by more than the 95 % interval of the difference, which counts the rule's own sampling too
+        low, high = difference_interval(*_count(e["learned"]), *_count(rule))
+        e["learned_minus_rule"] = {"difference": e["learned"]["rate"] - rule["rate"], "ci95": [low, high]}
     mean = {c: float(np.mean(v)) for c in COLUMNS if (v := [e[c]["rate"] for e in tested if e[c]["rate"] is not None])}
     return {"expert": expert, "expert_member": FAMILY[member], "checkpoint": test.checkpoint,
             "subjects": subjects, "mean_over_subjects": mean, "folds_in_mean": len(tested),
             "complete": len(tested) == len(subjects),
-            "folds_below_the_rule": [s for s, e in subjects.items() if e.get("below_the_rule")]}  # fmt: skip
+            "folds_below_the_rule": [s for s, e in subjects.items() if e.get("below_the_rule")],
+            "folds_below_the_rule_by_difference": [
+                s for s, e in subjects.items() if "learned_minus_rule" in e and e["learned_minus_rule"]["ci95"][1] < 0]}
 
 
 def _cell(rate: dict[str, Any] | None) -> str:
@@ -287,6 +297,13 @@ def markdown_table(summary: dict[str, Any]) -> str:
     below = summary.get("folds_below_the_rule", [])
     lines.append(f"\nFolds where the learned policy's 95 % interval lies wholly below the better of the two fixed "
                  f"rules: {', '.join(below) if below else 'none'} (of {summary['folds_in_mean']} tested).")  # fmt: skip
+    if "folds_below_the_rule_by_difference" in summary:
+        gaps = [f"{s} {100 * g['difference']:+.1f} [{100 * g['ci95'][0]:+.1f}, {100 * g['ci95'][1]:+.1f}]"
+                for s, e in summary["subjects"].items() if (g := e.get("learned_minus_rule"))]  # fmt: skip
+        below = summary["folds_below_the_rule_by_difference"]
+        lines.append(f"\nLearned minus the better rule, points, with the difference's 95 % interval (Newcombe): "
+                     f"{'; '.join(gaps)}. Folds where that interval lies wholly below zero: "
+                     f"{', '.join(below) if below else 'none'}.")  # fmt: skip
     picks = [e["best_member_on_training_subjects"]["is_the_expert"] for e in summary["subjects"].values()
              if "best_member_on_training_subjects" in e]  # fmt: skip
     if picks:

@@ -28,6 +28,15 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     return (low, high)
 
 
+def difference_interval(k1: int, n1: int, k2: int, n2: int, z: float = 1.96) -> tuple[float, float]:
+    """95 % interval of the difference of two independent success rates, k1/n1 - k2/n2 (Newcombe's hybrid score
+    interval, his method 10, built from the two Wilson intervals; Stat. Med. 17:873, 1998)."""
+    p1, p2 = k1 / n1, k2 / n2
+    (l1, u1), (l2, u2) = wilson_interval(k1, n1, z), wilson_interval(k2, n2, z)
+    d = p1 - p2
+    return (d - math.sqrt((p1 - l1) ** 2 + (u2 - p2) ** 2), d + math.sqrt((u1 - p1) ** 2 + (p2 - l2) ** 2))
+
+
 def _by_setting(rows: list[dict[str, Any]]) -> dict[str, dict[int, list[dict[str, Any]]]]:
     out: dict[str, dict[int, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
     for r in rows:
