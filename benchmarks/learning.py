@@ -68,6 +68,11 @@ SETTINGS = {
     # the expert), on ours and on the authors' hand.
     "fast-residual": ["--preset", "fast", "--residual", "true"],
     "fast-authors-residual": ["--preset", "fast", "--hand", "authors", "--residual", "true"],
+    "fast-three-finger-residual": ["--preset", "fast", "--residual", "true",
+                                   "--hand", str(Path(__file__).parent.parent / "tests/data/three_finger")],
+    "fast-slow2x-residual": ["--preset", "fast", "--residual", "true",
+                             "--hand", str(Path(__file__).parent.parent / "tests/data/slow_hand")],
+    "fast-fast2x-residual": ["--preset", "fast", "--residual", "true", "--closing-time", "0.785"],
 }
 
 

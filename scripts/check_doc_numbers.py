@@ -4,10 +4,10 @@ For each Markdown table, the section it sits in (from its heading to the next) n
 (`docs/data/...` or `data/...`); every number in the table's body cells (not the first column, not inside
 backticks) must be found among the numbers of those files, as written or as a fraction, a percentage, seconds
 or minutes of one, to the precision the table prints. Prints each table that fails and a count; exit code 1 when
-any fails. A first measure for issue 45's "each number in a table is found in a data file" (not yet a test: most
-older tables have no data file to find them in).
+any fails (tests/test_doc_numbers.py). A figure computed from per-episode files (a pooled rate and its interval)
+is written beside them by scripts/derived_figures.py; a benchmark's printout is kept by scripts/record_benchmark.py.
 
-    python scripts/check_doc_numbers.py
+    python scripts/check_doc_numbers.py [--verbose]
 """
 
 from __future__ import annotations
@@ -17,7 +17,9 @@ import sys
 from pathlib import Path
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
-NUMBER = re.compile(r"(?<![\w.])-?\d[\d,]*(?:\.\d+)?")
+# A number in a table: thousands grouped by commas (110,829), not a label's digits (4a, O5, 2x).
+NUMBER = re.compile(r"(?<![\w.,])-?(?:\d{1,3}(?:,\d{3})+|\d+)(?:\.\d+)?(?![\w.]|,\d{3})")
+DATA_NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?")  # in a data file, where commas separate
 PAGES = ("results.md", "benchmarks.md")
 
 
@@ -44,37 +46,55 @@ def tables(body: str) -> list[list[str]]:
 
 
 def numbers_of(refs: set[str]) -> set[float]:
+    """Every number in the study folders that `refs` name (data/<study>/..., a file, folder or glob in one)."""
     values: set[float] = set()
     for ref in refs:
-        path = DOCS.parent / ref if ref.startswith("docs/") else DOCS / ref
-        files = [path] if path.is_file() else list(path.rglob("*")) if path.is_dir() else []
+        # a file, folder or glob under docs/data/<study>/ names that study's folder: its files hold the section's data
+        study = DOCS / "data" / ref.removeprefix("docs/").split("/")[1]
+        files = list(study.rglob("*")) if study.is_dir() else []
         for f in files:
             if f.is_file() and f.suffix in (".csv", ".json", ".jsonl", ".md", ".txt"):
-                values |= {float(t.replace(",", "")) for t in NUMBER.findall(f.read_text(errors="ignore"))}
+                values |= {float(t) for t in DATA_NUMBER.findall(f.read_text(errors="ignore"))}
     return values
 
 
 def found(token: str, values: set[float]) -> bool:
-    value = float(token.rstrip(",").replace(",", ""))
-    digits = len(token.rstrip(",").split(".")[1]) if "." in token else 0
+    value = float(token.replace(",", ""))
+    digits = len(token.split(".")[1]) if "." in token else 0
     tolerance = 0.5 * 10**-digits + 1e-9
     return any(abs(x - value) <= tolerance for v in values for x in (v, 100 * v, v / 60, 60 * v))
 
 
-def main() -> int:
+def _body_numbers(row: str) -> list[str]:
+    """The numbers of a table row's cells but the first, outside backticks."""
+    return NUMBER.findall(re.sub(r"`[^`]*`", "", "|".join(row.strip("|").split("|")[1:])))
+
+
+def table_failures(text: str) -> tuple[int, list[tuple[str, list[list[str]]]]]:
+    """(tables checked, [(section heading, [[row label, missing number, ...], ...]) for each failing table])."""
+    checked, failures = 0, []
+    for head, body in sections(text):
+        values = numbers_of(set(re.findall(r"(?:docs/)?data/[\w\-./*]+[\w*]", body)))
+        for table in tables(body):
+            checked += 1
+            rows = [[row.split("|")[1].strip()[:40], *lost] for row in table[2:]
+                    if (lost := [t for t in _body_numbers(row) if not found(t, values)])]  # fmt: skip
+            if rows:
+                failures.append((head.strip("# ").strip(), rows))
+    return checked, failures
+
+
+def main(argv: list[str] | None = None) -> int:
+    verbose = "--verbose" in (sys.argv[1:] if argv is None else argv)
     checked = failing = 0
     for page in PAGES:
-        for head, body in sections((DOCS / page).read_text()):
-            values = numbers_of(set(re.findall(r"(?:docs/)?data/[\w\-./]+\w", body)))
-            for table in tables(body):
-                cells = [c for row in table[2:] for c in row.strip("|").split("|")[1:]]
-                tokens = [t for c in cells for t in NUMBER.findall(re.sub(r"`[^`]*`", "", c))]
-                missing = [t for t in tokens if not found(t, values)]
-                checked += 1
-                if missing:
-                    failing += 1
-                    print(f"{page} {head.strip('# ')[:70]}: {len(missing)} of {len(tokens)} not found, e.g. "
-                          f"{', '.join(missing[:5])}")  # fmt: skip
+        n, failures = table_failures((DOCS / page).read_text())
+        checked, failing = checked + n, failing + len(failures)
+        for head, rows in failures:
+            missing = [t for row in rows for t in row[1:]]
+            print(f"{page} {head[:70]}: {len(missing)} not found, e.g. {', '.join(missing[:5])}")
+            for row in rows if verbose else ():
+                print(f"    {row[0]}: {' '.join(row[1:])}")
     print(f"{failing} of {checked} tables hold numbers their section's data files do not")
     return 1 if failing else 0
 
