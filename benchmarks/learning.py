@@ -29,6 +29,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from machine import describe_machine  # noqa: E402
 
+SLOW = ["--preset", "fast", "--hand", str(Path(__file__).parent.parent / "tests/data/slow_hand")]
 SETTINGS = {
     "paper": ["--preset", "paper"],
     "rl-only": ["--preset", "paper", "--beta", "0"],
@@ -73,6 +74,11 @@ SETTINGS = {
     "fast-slow2x-residual": ["--preset", "fast", "--residual", "true",
                              "--hand", str(Path(__file__).parent.parent / "tests/data/slow_hand")],
     "fast-fast2x-residual": ["--preset", "fast", "--residual", "true", "--closing-time", "0.785"],
+    # What keeps a residual from unlearning an expert that already grasps (issue 43): stronger cloning, a slower
+    # learner, more of each batch from D' (corrections of zero), on ours and on the slow hand, where it drifted most.
+    **{f"{name}-residual-{tag}": [*base, "--residual", "true", *extra]
+       for name, base in (("fast", ["--preset", "fast"]), ("fast-slow2x", SLOW))
+       for tag, extra in (("bc5", ["--bc-weight", "5"]), ("lr1e-4", ["--lr", "1e-4"]), ("beta0.5", ["--beta", "0.5"]))},
 }
 
 
