@@ -21,6 +21,7 @@ nav:
   - What it achieves: results.md
   - Differences from the paper: differences.md
   - Bringing a hand: hands.md
+  - Bringing objects: objects.md
   - Speed: benchmarks.md
   - Dependencies: dependencies.md
   - Notebook: notebook/README.md

@@ -99,7 +99,7 @@ def test_a_randomized_friction_now_governs_the_objects_contacts():
 @pytest.mark.parametrize(
     "settings,needle",
     [
-        ({"objects": "teapot"}, "unknown object 'teapot'; choose ycb or from: chips_can"),
+        ({"objects": "teapot"}, "unknown object 'teapot'; choose ycb, a catalogue file"),
         ({"objects": ","}, "names no object"),
         ({"objects": "ycb,paper_cylinder:0"}, "the weight after ':' must be an integer from 1 to 100"),
         ({"objects": "plum:two"}, "the weight after ':' must be an integer from 1 to 100"),

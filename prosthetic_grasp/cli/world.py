@@ -97,11 +97,29 @@ def objects_parser(sub: argparse._SubParsersAction) -> None:
                        description="Every item `--objects` may name (env/objects.py): the YCB set's number, the "
                        "primitive it is built from, its size (m), mass (kg) and friction coefficient.")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.add_argument("--check", metavar="PATH", default=None,
+                   help="validate a lab's catalogue file (TOML, docs/objects.md) against the limits of what a hand "
+                   "can be asked to pick up, and print its items; `--objects PATH` then draws them")  # fmt: skip
     p.set_defaults(func=_cmd_objects)
 
 
 def _cmd_objects(args: argparse.Namespace) -> int:
-    print(json.dumps(catalogue_facts()) if args.json else catalogue_markdown())
+    if args.check is None:
+        print(json.dumps(catalogue_facts()) if args.json else catalogue_markdown())
+        return 0
+    from prosthetic_grasp.env.object_files import ObjectFileError, read_object_file
+
+    try:
+        items = read_object_file(args.check)
+    except ObjectFileError as exc:
+        raise UsageError(str(exc)) from None
+    facts = {name: catalogue_facts(items)[name] | {"turns": item.turns} for name, item in items.items()}
+    if args.json:
+        print(json.dumps(facts))
+        return 0
+    print(catalogue_markdown(items))
+    print(f"{args.check}: {len(items)} item(s), each within the limits (width, height, mass); draw them with "
+          f"--objects {args.check}, beside built-in names with --objects ycb,{args.check}")  # fmt: skip
     return 0
 
 

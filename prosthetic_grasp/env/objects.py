@@ -57,15 +57,19 @@ class CatalogueItem:
     """
 
     name: str
-    ycb: str  # the YCB set's number and name
+    ycb: str  # the YCB set's number and name (a lab item: where its numbers come from)
     shape: str
     size: tuple[float, ...]
     mass: float
     material: str
+    friction_coefficient: float | None = None  # a lab item's own coefficient instead of its material's
+    front: bool | None = None  # a lab item's say on whether it has a front (None: as its shape)
 
     @property
     def turns(self) -> bool:
         """Whether it has a front, so its yaw matters (drawn at each reset)."""
+        if self.front is not None:
+            return self.front
         return self.shape in ("box", "mug", "ellipsoid", "capsule")
 
     @property
@@ -86,7 +90,8 @@ class CatalogueItem:
 
     @property
     def friction(self) -> float:
-        return FRICTION[self.material]
+        """Its sliding friction coefficient: its own, or its material's."""
+        return FRICTION[self.material] if self.friction_coefficient is None else self.friction_coefficient
 
 
 PAPER_CYLINDER: str = "paper_cylinder"  # the item that is the scene's own object
@@ -128,21 +133,25 @@ YCB_ITEMS: tuple[str, ...] = tuple(name for name in CATALOGUE if name != PAPER_C
 """The items of the YCB set; `objects="ycb"` draws from them."""
 
 
-def catalogue_facts() -> dict[str, dict[str, Any]]:
-    """Every item's declaration with its derived width, height and friction coefficient (`objects --json`)."""
-    return {name: {**asdict(item), "friction": item.friction, "width": item.width, "height": item.height}
-            for name, item in CATALOGUE.items()}  # fmt: skip
+def catalogue_facts(items: dict[str, CatalogueItem] | None = None) -> dict[str, dict[str, Any]]:
+    """Every item's declaration (the built-in catalogue's, or `items`) with its derived width, height and friction
+    coefficient (`objects --json`)."""
+    return {name: {**{k: v for k, v in asdict(item).items() if k not in ("friction_coefficient", "front")},
+                   "friction": item.friction, "width": item.width, "height": item.height}
+            for name, item in (CATALOGUE if items is None else items).items()}  # fmt: skip
 
 
-def catalogue_markdown() -> str:
-    """The catalogue as a markdown table (size in cm, mass in g), with how `--objects` names the items."""
+def catalogue_markdown(items: dict[str, CatalogueItem] | None = None) -> str:
+    """The catalogue (or `items`) as a markdown table (size in cm, mass in g), with how `--objects` names them."""
     lines = ["| object | YCB | shape | size (cm) | mass (g) | material (friction) |", "|---|---|---|---|---|---|"]
-    for name, item in CATALOGUE.items():
+    for name, item in (CATALOGUE if items is None else items).items():
         size = " x ".join(f"{100 * v:.1f}" for v in item.size)
         lines.append(f"| {name} | {item.ycb} | {item.shape} | {size} | {1000 * item.mass:.0f} | "
                      f"{item.material} ({item.friction:g}) |")  # fmt: skip
-    lines.append("--objects ycb draws from the YCB items (all but paper_cylinder); --objects NAME[,NAME...] from "
-                 "those named, where ycb stands for all YCB items (e.g. ycb,paper_cylinder)")  # fmt: skip
+    if items is None:
+        lines.append("--objects ycb draws from the YCB items (all but paper_cylinder); --objects NAME[,NAME...] "
+                     "from those named, where ycb stands for all YCB items (e.g. ycb,paper_cylinder); a lab's own "
+                     "items: --objects PATH.toml (docs/objects.md)")  # fmt: skip
     return "\n".join(lines)
 
 
@@ -160,30 +169,95 @@ MAX_DRAW_WEIGHT: int = 100
 """The largest weight `NAME:K` may give an item in an `objects` draw."""
 
 
+_LAB_ITEMS: dict[str, CatalogueItem] = {}
+"""The items of the catalogue files (object_files.py) this process has read, by name."""
+
+
+def item_named(name: str, objects: str = "") -> CatalogueItem:
+    """The built-in item `name`, or a lab item of a catalogue file; `objects` (the option that names the files)
+    is read first when this process has not read its files yet (an environment unpickled in a worker)."""
+    if name not in CATALOGUE and name not in _LAB_ITEMS and objects:
+        object_draw(objects)
+    return CATALOGUE.get(name) or _LAB_ITEMS[name]
+
+
+def _token(token: str) -> tuple[str, str, str]:
+    """(catalogue file or "", item name or "" for all of the file's, weight text) of a token of `objects`:
+    NAME, NAME:K, PATH.toml, PATH.toml:K, PATH.toml:NAME or PATH.toml:NAME:K."""
+    end = token.lower().find(".toml")
+    if end < 0:
+        name, _, count = token.partition(":")
+        return "", name.strip(), count
+    path, rest = token[: end + 5], [p.strip() for p in token[end + 5 :].split(":")[1:]]
+    count = rest.pop() if rest and rest[-1].isdigit() else ""
+    if len(rest) > 1 or (token[end + 5 :] and not token[end + 5 :].startswith(":")):
+        raise ValueError(f"object {token!r}: a catalogue file is named PATH.toml, PATH.toml:NAME or either with :K")
+    return path, (rest[0] if rest else ""), count
+
+
+def one_item(objects: str, name: str) -> str:
+    """The `objects` option that draws only item `name` of `objects` (a built-in name, or FILE.toml:NAME)."""
+    if name in CATALOGUE:
+        return name
+    for path, _, _ in map(_token, objects.split(",")):
+        if path and name in _file_items(path):
+            return f"{path}:{name}"
+    raise ValueError(f"object {name!r} is not among objects={objects!r}")
+
+
+def _file_items(path: str) -> dict[str, CatalogueItem]:
+    """The items of catalogue file `path` (object_files.py), remembered in _LAB_ITEMS."""
+    from prosthetic_grasp.env.object_files import read_object_file
+
+    items = read_object_file(path)
+    for name, item in items.items():
+        known = _LAB_ITEMS.get(name, item)
+        if (known.shape, known.size, known.mass, known.friction, known.turns) != (
+                item.shape, item.size, item.mass, item.friction, item.turns):  # fmt: skip
+            raise ValueError(f"object {name!r} of {path!r} differs from an item of that name already read from "
+                             "another catalogue file; give one of them another name")  # fmt: skip
+    _LAB_ITEMS.update(items)
+    return items
+
+
 def object_draw(text: str) -> tuple[tuple[str, int], ...]:
     """The items of an `objects` option with their weights in the draw: "" (none: the paper's cylinder as the
-    scene holds it), or names joined by commas, where "ycb" stands for all YCB items and `NAME:K` (K an integer
-    1-100) draws that name K times as often as a weight-1 item (e.g. "ycb,paper_cylinder:5"). An item named
-    twice keeps its first place and its largest weight. ValueError naming the problem and the choices."""
+    scene holds it), or names joined by commas, where "ycb" stands for all YCB items, a path ending in .toml for
+    every item of that catalogue file (object_files.py; its names may then be used too), PATH.toml:NAME for one
+    of them, and `NAME:K` or `PATH:K` (K an integer 1-100) draws that item K times as often as a weight-1 item (e.g.
+    "ycb,paper_cylinder:5"). An item named twice keeps its first place and its largest weight. ValueError
+    naming the problem and the choices."""
     if not text:
         return ()
     tokens = [n.strip() for n in text.split(",")]
     if not any(tokens):
         raise ValueError(f"objects={text!r} names no object; give ycb or names from: {', '.join(CATALOGUE)}")
+    parsed = [_token(t) for t in tokens]
+    files = {path: _file_items(path) for path, _, _ in parsed if path}
+    lab = {n: item for items in files.values() for n, item in items.items()}
     weights: dict[str, int] = {}
-    for token in tokens:
-        name, _, count = token.partition(":")
-        name = name.strip()
-        if name not in CATALOGUE and name != "ycb":
-            raise ValueError(f"unknown object {name!r}; choose ycb or from: {', '.join(CATALOGUE)}")
+    for token, (path, name, count) in zip(tokens, parsed):
+        if path and not name:
+            members = tuple(files[path])
+        elif path:
+            if name not in files[path]:
+                raise ValueError(f"object {token!r}: {path!r} has no item {name!r}; it has {', '.join(files[path])}")
+            members = (name,)
+        elif name in CATALOGUE or name in lab:
+            members = (name,)
+        elif name == "ycb":
+            members = YCB_ITEMS
+        else:
+            raise ValueError(f"unknown object {name!r}; choose ycb, a catalogue file (.toml, docs/objects.md) or "
+                             f"from: {', '.join(CATALOGUE)}")  # fmt: skip
         weight = 1
         if count:
             if not (count.strip().isdigit() and 1 <= int(count) <= MAX_DRAW_WEIGHT):
                 raise ValueError(f"object {token!r}: the weight after ':' must be an integer from 1 to "
                                  f"{MAX_DRAW_WEIGHT}, e.g. paper_cylinder:5")  # fmt: skip
             weight = int(count)
-        for item in YCB_ITEMS if name == "ycb" else (name,):
-            check_item(CATALOGUE[item])
+        for item in members:
+            check_item(CATALOGUE.get(item) or lab[item])
             weights[item] = max(weight, weights.get(item, 0))
     return tuple(weights.items())
 

@@ -18,7 +18,7 @@ from prosthetic_grasp.env.carry import CARRIES, ArmImpedance
 from prosthetic_grasp.env.finger_speed import SLOWEST, ClosingTimeError, closing_time_check
 from prosthetic_grasp.env.hands import HandError, load_hand
 from prosthetic_grasp.env.human_reaches import HumanReach, ReachDataError, load_reaches, select_reaches
-from prosthetic_grasp.env.objects import CATALOGUE, CatalogueItem, object_draw, parse_objects
+from prosthetic_grasp.env.objects import CatalogueItem, item_named, object_draw, parse_objects
 from prosthetic_grasp.env.observations import EXTRA_ELEMENTS, IMAGE_CHANNELS, OBS_SET_NAMES, PIXEL_OBS_SETS
 from prosthetic_grasp.env.randomization import DomainRandomization
 from prosthetic_grasp.env.reach_replay import DEFAULT_TIME_STRETCH
@@ -160,7 +160,8 @@ class EnvOptions:
         "", "objects of daily life: empty (the paper's cylinder), ycb (every YCB item of the catalogue) or names "
         "joined by commas, e.g. tomato_soup_can,mug or ycb,paper_cylinder (prosthetic-grasp objects lists them); "
         "one is drawn at each reset, uniformly or by weights NAME:K (ycb,paper_cylinder:5 draws the cylinder 5 "
-        "times as often as each YCB item)",
+        "times as often as each YCB item); a lab's own items: a catalogue file PATH.toml among them (every item "
+        "of the file; docs/objects.md, checked by prosthetic-grasp objects --check PATH)",
     )  # fmt: skip
     randomization: str = option(
         "", 'domain randomization: empty (off, the paper), a preset (moderate) or JSON {"object_mass": [0.2, 1]}'
@@ -321,12 +322,12 @@ class EnvOptions:
 
     def catalogue(self) -> tuple[CatalogueItem, ...]:
         """The items a reset may draw, each once (empty: the paper's cylinder)."""
-        return tuple(CATALOGUE[name] for name in parse_objects(self.objects))
+        return tuple(item_named(name) for name in parse_objects(self.objects))
 
     def object_draw(self) -> tuple[CatalogueItem, ...]:
         """The items a reset draws from uniformly: each repeated by its weight (`NAME:K`), catalogue() when none
         is weighted."""
-        return tuple(CATALOGUE[name] for name, weight in object_draw(self.objects) for _ in range(weight))
+        return tuple(item_named(name) for name, weight in object_draw(self.objects) for _ in range(weight))
 
     def human_reaches(self) -> tuple[HumanReach, ...]:
         """The recorded reaches a reset may draw (empty for the minimum-jerk model)."""

@@ -13,7 +13,7 @@ import numpy as np
 from prosthetic_grasp.env import scene_constants as sc
 from prosthetic_grasp.env.hands import HandSpec
 from prosthetic_grasp.env.human_reaches import HumanReach
-from prosthetic_grasp.env.objects import CATALOGUE
+from prosthetic_grasp.env.objects import item_named
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.env.reach_replay import HumanReachTransport, yaw_quat
 from prosthetic_grasp.env.transport import (
@@ -67,7 +67,7 @@ def object_facing(world: dict[str, Any], yaw: float) -> np.ndarray:
     along the approach, then turned by its draw; one without rests unturned, as the paper's cylinder does, so its
     pose and spin in the observation do not depend on the approach."""
     if world.get("object"):
-        return yaw_quat(yaw + world["object_turn"]) if CATALOGUE[world["object"]].turns else _UPRIGHT
+        return yaw_quat(yaw + world["object_turn"]) if item_named(world["object"]).turns else _UPRIGHT
     return yaw_quat(yaw) if world["object_shapes"] == "box" else _UPRIGHT
 
 

@@ -27,7 +27,7 @@ from prosthetic_grasp.env.model_draws import (
     apply_appearance,
     apply_object,
 )
-from prosthetic_grasp.env.objects import CATALOGUE, HANDLE_GEOM, add_handle, place_item
+from prosthetic_grasp.env.objects import HANDLE_GEOM, add_handle, item_named, place_item
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.env.randomization import APPEARANCE, AppearanceDefaults, ObjectDefaults
 from prosthetic_grasp.env.touch import TouchSensors
@@ -134,7 +134,7 @@ class Scene:
         m, self.world = self.model, world
         if world.get("object"):
             placed = place_item(m, self.object_geom, self.object_body, self.handle_geom, self.object_defaults,
-                                CATALOGUE[world["object"]], world["object_turn"])  # fmt: skip
+                                item_named(world["object"], self.options.objects), world["object_turn"])  # fmt: skip
         else:
             placed = apply_object(m, self.object_geom, self.object_body, self.object_defaults, world)
         apply_actuator_strength(m, self.act_slice, self.act_gain, self.act_force, world["actuator_strength"])

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+from prosthetic_grasp.env.objects import one_item
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.rollout import Policy, find_grasp, run_episodes, write_frame_strip
 from prosthetic_grasp.expert.scripted_expert import make_expert
@@ -40,7 +41,8 @@ def object_frames_figure(policy: Policy, options: EnvOptions, seed: int, out: Pa
     policy's first success among seeds seed .. seed + 19 with that item, or a blank tile where none succeeds."""
     tiles: list[tuple[np.ndarray | None, str]] = []
     for item in options.catalogue():
-        env = ProstheticGraspEnv(options.replace(objects=item.name), render_mode="rgb_array", camera=camera)
+        env = ProstheticGraspEnv(options.replace(objects=one_item(options.objects, item.name)), render_mode="rgb_array",
+                                 camera=camera)  # fmt: skip
         try:
             grasp = find_grasp(env, policy, seeds=range(seed, seed + GRASP_TRIES))
         finally:

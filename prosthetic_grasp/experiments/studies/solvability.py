@@ -18,6 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
+from prosthetic_grasp.env.objects import one_item
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.atomic_files import atomic_write_csv
 from prosthetic_grasp.experiments.rollout import run_episode
@@ -65,7 +66,7 @@ OBJECT_TABLE_FIELDS = ("object", "seed", "solvable", "expert_success", "members_
 def object_outcomes(options: EnvOptions, item: str, seed: int) -> dict[str, Any]:
     """One episode of every family member with catalogue item `item` (the reach and the item's yaw drawn from
     `seed`, the same for all members)."""
-    env = ProstheticGraspEnv(options.replace(objects=item))
+    env = ProstheticGraspEnv(options.replace(objects=one_item(options.objects, item)))
     successes = family_successes(env, seed)
     env.close()
     flags = "".join("1" if s else "0" for s in successes)
