@@ -30,6 +30,11 @@ sys.path.insert(0, str(Path(__file__).parent))
 from machine import describe_machine  # noqa: E402
 
 SLOW = ["--preset", "fast", "--hand", str(Path(__file__).parent.parent / "tests/data/slow_hand")]
+SETTINGS_BASE = {
+    "fast-authors": ["--preset", "fast", "--hand", "authors"],
+    "fast-three-finger": ["--preset", "fast", "--hand", str(Path(__file__).parent.parent / "tests/data/three_finger")],
+    "fast-fast2x": ["--preset", "fast", "--closing-time", "0.785"],
+}
 SETTINGS = {
     "paper": ["--preset", "paper"],
     "rl-only": ["--preset", "paper", "--beta", "0"],
@@ -67,6 +72,10 @@ SETTINGS = {
     "fast-fast2x": ["--preset", "fast", "--closing-time", "0.785"],
     # The same learner as a residual on the hand's own expert (residual=true: the policy's correction of zero is
     # the expert), on ours and on the authors' hand.
+    # Critics of other kinds inside the one SAC (issue 43): a REDQ-style ensemble of 5 Q critics, and CrossQ's
+    # batch-renormalized critics without a target V (replacing LayerNorm).
+    "fast-ensemble5": ["--preset", "fast", "--critic-ensemble", "5"],
+    "fast-crossq": ["--preset", "fast", "--crossq", "true"],
     "fast-residual": ["--preset", "fast", "--residual", "true"],
     "fast-authors-residual": ["--preset", "fast", "--hand", "authors", "--residual", "true"],
     "fast-three-finger-residual": ["--preset", "fast", "--residual", "true",
@@ -79,6 +88,9 @@ SETTINGS = {
     **{f"{name}-residual-{tag}": [*base, "--residual", "true", *extra]
        for name, base in (("fast", ["--preset", "fast"]), ("fast-slow2x", SLOW))
        for tag, extra in (("bc5", ["--bc-weight", "5"]), ("lr1e-4", ["--lr", "1e-4"]), ("beta0.5", ["--beta", "0.5"]))},
+    # The slower residual on the other three hands.
+    **{f"{name}-residual-lr1e-4": [*SETTINGS_BASE[name], "--residual", "true", "--lr", "1e-4"]
+       for name in ("fast-authors", "fast-three-finger", "fast-fast2x")},
 }
 
 

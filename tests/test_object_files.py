@@ -137,3 +137,15 @@ def test_one_item_of_a_file_is_named_path_colon_name(lab_file):
     assert objects.one_item(f"ycb,{lab_file}", "apple") == "apple"
     with pytest.raises(EnvOptionError, match="has no item 'teapot'; it has soup_twin, soap_bar"):
         EnvOptions(objects=f"{lab_file}:teapot")
+
+
+def test_per_object_cells_and_the_object_study_name_a_lab_item_by_its_file(lab_file):
+    from prosthetic_grasp.experiments.studies.robustness import object_cells
+    from prosthetic_grasp.experiments.studies.solvability import object_outcomes
+
+    options = EnvOptions(objects=f"{lab_file},plum")
+    cells = object_cells(options)
+    assert [c[2] for c in cells] == ["soup_twin", "soap_bar", "plum"]
+    assert cells[1][3] == {"objects": f"{lab_file}:soap_bar"} and cells[2][3] == {"objects": "plum"}
+    row = object_outcomes(options, "soap_bar", 5)
+    assert row["object"] == "soap_bar" and len(row["successes"]) == 48

@@ -126,3 +126,51 @@ def test_a_checkpoint_of_the_stacked_update_of_0_3_continues_with_the_same_maths
         out = agent.update(_batch(16, 3, 10 + i, terminated=np.arange(16) % 5 == 0, n_expert=6))
         for key, value in expected.items():
             assert out[key] == pytest.approx(value, rel=1e-4, abs=1e-6), (i, key)
+
+
+def test_a_critic_ensemble_takes_the_value_target_from_two_of_its_critics_and_the_policy_from_all():
+    torch.manual_seed(0)
+    sac = SAC(3, 1, sac_settings(hidden=8, layers=1, critic_ensemble=5, twin_q=True))
+    assert len(sac.q.critics) == 5
+    batch = _batch(n=16)
+    state = sac.generator.get_state()
+    before = float(sac.losses(batch)["loss_pi"])
+    for critic in sac.q.critics:  # the policy loss reads the mean of all five: each one's output moves it
+        with torch.no_grad():
+            critic[-1].bias += 1.0
+        sac.generator.set_state(state)  # the same action noise and drawn pair
+        after = float(sac.losses(batch)["loss_pi"])
+        assert after == pytest.approx(before - 1.0 / 5, abs=1e-5)
+        before = after
+    losses = sac.losses(batch)
+    assert all(g is None for g in torch.autograd.grad(losses["loss_pi"], list(sac.q.parameters()), allow_unused=True))
+    out = sac.update(batch)
+    assert all(math.isfinite(v) for v in out.values())
+
+
+def test_crossq_batch_renormalizes_the_critics_and_keeps_no_target():
+    from prosthetic_grasp.agent.networks import BatchRenorm1d
+
+    torch.manual_seed(0)
+    sac = SAC(3, 1, sac_settings(hidden=8, layers=1, crossq=True, twin_q=True))
+    assert any(isinstance(m, BatchRenorm1d) for m in sac.value.net) and any(
+        isinstance(m, BatchRenorm1d) for m in sac.q.critics[0])
+    assert not any(isinstance(m, BatchRenorm1d) for m in sac.policy.trunk)  # the policy acts as before
+    target = [p.detach().clone() for p in sac.value_target.parameters()]
+    for seed in range(3):
+        out = sac.update(_batch(n=16, seed=seed))
+        assert all(math.isfinite(v) for v in out.values())
+    assert all(torch.equal(a, b) for a, b in zip(target, sac.value_target.parameters()))  # never Polyak-averaged
+    norm = sac.value.net[1]
+    assert int(norm.steps) == 3 and not torch.equal(norm.running_mean, torch.zeros_like(norm.running_mean))
+
+
+def test_batch_renorm_is_batch_norm_in_warm_up_and_the_running_statistics_in_evaluation():
+    from prosthetic_grasp.agent.networks import BatchRenorm1d
+
+    torch.manual_seed(0)
+    norm, x = BatchRenorm1d(4, warmup=2), torch.randn(64, 4) * 3 + 1
+    y = norm(x)
+    torch.testing.assert_close(y, (x - x.mean(0)) / (x.var(0, unbiased=False) + norm.eps).sqrt())
+    norm.eval()
+    torch.testing.assert_close(norm(x), (x - norm.running_mean) / (norm.running_var + norm.eps).sqrt())

@@ -3,9 +3,10 @@
 The entropy temperature is folded into a reward scale (alpha = 1, rewards multiplied by `reward_scale`).
 Options, all off in the paper preset (`SACSettings`): twin Q with clipped double-Q, a learned temperature
 with a target entropy, LayerNorm in the hidden layers of V and Q (as in RLPD), bfloat16 products in the
-hidden-to-hidden layers, and behaviour cloning of a batch's expert samples kept only where Q prefers the
-expert's action (the Q-filter of Nair et al. 2018). This is the one definition of the update; every option
-is a few lines of `losses`.
+hidden-to-hidden layers, behaviour cloning of a batch's expert samples kept only where Q prefers the
+expert's action (the Q-filter of Nair et al. 2018), an ensemble of Q critics (REDQ, Chen et al. 2021) and
+CrossQ's batch-renormalized critics without a target network (Bhatt et al. 2024). This is the one definition
+of the update; every option is a few lines of `losses`.
 """
 
 from __future__ import annotations
@@ -47,6 +48,8 @@ class SACSettings:
     critic_layer_norm: bool  # LayerNorm in the hidden layers of V (and its target) and Q
     bf16: bool  # bfloat16 products in the hidden-to-hidden layers of every network
     bc_weight: float  # behaviour cloning with a Q-filter on the expert samples of a batch
+    critic_ensemble: int = 0  # Q critics of an ensemble (REDQ's way; 0: one, or two with twin_q)
+    crossq: bool = False  # batch-renormalized V and Q, no target V: V of s and s' in one pass (CrossQ's way)
 
 
 def batch_tensors(batch: Batch, reward_scale: float) -> tuple[torch.Tensor, ...]:
@@ -94,13 +97,14 @@ class SAC:
         # The agent's own random stream (action noise), so that runs in one process do not interfere.
         self.generator = torch.Generator().manual_seed(seed)
         self.n_act = n_act
-        ln, bf16 = s.critic_layer_norm, s.bf16
-        self.value = ValueNetwork(n_obs, s.hidden, s.layers, layer_norm=ln, bf16=bf16)
-        self.value_target = ValueNetwork(n_obs, s.hidden, s.layers, layer_norm=ln, bf16=bf16)
+        norm = dict(layer_norm=s.critic_layer_norm, bf16=s.bf16, batch_renorm=s.crossq)
+        self.value = ValueNetwork(n_obs, s.hidden, s.layers, **norm)
+        self.value_target = ValueNetwork(n_obs, s.hidden, s.layers, **norm)  # (unused with crossq)
         self.value_target.load_state_dict(self.value.state_dict())
         self.value_target.requires_grad_(False)
-        self.q = QNetwork(n_obs, n_act, s.hidden, s.layers, n_critics=2 if s.twin_q else 1, layer_norm=ln, bf16=bf16)
-        self.policy = TanhGaussianPolicy(n_obs, n_act, s.hidden, s.layers, bf16=bf16)
+        self.n_critics = s.critic_ensemble or (2 if s.twin_q else 1)
+        self.q = QNetwork(n_obs, n_act, s.hidden, s.layers, n_critics=self.n_critics, **norm)
+        self.policy = TanhGaussianPolicy(n_obs, n_act, s.hidden, s.layers, bf16=s.bf16)
         self.v_opt = torch.optim.Adam(self.value.parameters(), lr=s.lr, fused=True)
         self.q_opt = torch.optim.Adam(self.q.parameters(), lr=s.lr, fused=True)
         self.pi_opt = torch.optim.Adam(self.policy.parameters(), lr=s.lr, fused=True)
@@ -128,25 +132,36 @@ class SAC:
         new_action, log_prob = squashed_sample(mean, log_std, torch.randn(mean.shape, generator=self.generator))
         # Q of the policy's action: gradients flow into the action (for eq. 4) but never into Q's weights.
         self.q.requires_grad_(False)
-        q_new = self.q(obs, new_action).min(dim=0).values  # one critic, or clipped double Q
+        q_all = self.q(obs, new_action)
         self.q.requires_grad_(True)
+        if s.critic_ensemble:  # REDQ: the value target from the lower of two critics drawn anew, the policy from all
+            pair = torch.randperm(self.n_critics, generator=self.generator)[:2]
+            q_new, q_pi = q_all[pair].min(dim=0).values, q_all.mean(dim=0)
+        else:  # one critic, or clipped double Q
+            q_new = q_pi = q_all.min(dim=0).values
 
         # eq. (1): V towards E_a~pi[Q(s, a) - log pi(a|s)].
         v_target = (q_new - alpha * log_prob).detach()
-        loss_v = 0.5 * (self.value(obs) - v_target).pow(2).mean()
+        if s.crossq:  # V of s and s' in one batch, so both share its normalization; s' bootstraps Q, unfrozen
+            v_obs, v_next = self.value(torch.cat([obs, next_obs])).chunk(2)
+            v_next = v_next.detach()
+        else:
+            v_obs = self.value(obs)
+            with torch.no_grad():
+                v_next = self.value_target(next_obs)
+        loss_v = 0.5 * (v_obs - v_target).pow(2).mean()
 
         # eqs. (2)-(3): Q towards r + gamma V_target(s'); no bootstrap after a termination only.
-        with torch.no_grad():
-            q_hat = reward + s.gamma * not_done * self.value_target(next_obs)
+        q_hat = reward + s.gamma * not_done * v_next
         q_data = self.q(obs, action)
         loss_q = 0.5 * (q_data - q_hat).pow(2).mean(dim=1).sum()
 
         # eq. (4): KL(pi || exp(Q) / Z) up to a constant, with the reparameterized action.
-        loss_pi = (alpha * log_prob - q_new).mean()
+        loss_pi = (alpha * log_prob - q_pi).mean()
 
         out = {"loss_v": loss_v, "loss_q": loss_q, "loss_pi": loss_pi, "log_prob": log_prob.mean().detach()}
         if s.bc_weight > 0:  # the mean action towards the expert's, where Q values the expert's action more
-            keep, n_expert = q_filter(batch, q_data.detach().min(dim=0).values, q_new.detach())
+            keep, n_expert = q_filter(batch, q_data.detach().min(dim=0).values, q_all.detach().min(dim=0).values)
             out["loss_bc"] = s.bc_weight * ((torch.tanh(mean) - action).pow(2).sum(-1) * keep).sum() / n_expert
         if s.learn_alpha:
             out["loss_alpha"] = -(self.log_alpha * (log_prob.detach() + self.target_entropy)).mean()
@@ -166,7 +181,7 @@ class SAC:
         for opt in opts:
             opt.step()
         with torch.no_grad():
-            tau = self.settings.tau
+            tau = 0.0 if self.settings.crossq else self.settings.tau  # (CrossQ has no target network)
             for p, tp in zip(self.value.parameters(), self.value_target.parameters()):
                 tp.mul_(1.0 - tau).add_(p, alpha=tau)
         self.updates += 1

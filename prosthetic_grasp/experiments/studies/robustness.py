@@ -17,6 +17,7 @@ from tqdm import tqdm
 
 from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
 from prosthetic_grasp.env.hands import load_hand
+from prosthetic_grasp.env.objects import one_item
 from prosthetic_grasp.env.observations import OBS_SETS
 from prosthetic_grasp.env.options import MIN_JERK_ONLY, OBJECT_RANDOMIZATION, EnvOptions
 from prosthetic_grasp.env.randomization import DomainRandomization
@@ -197,7 +198,7 @@ def object_cells(options: EnvOptions) -> list[Cell]:
     items = [item.name for item in options.catalogue()]
     if not items:
         raise ValueError("--per-object needs objects: the run's own (train --objects) or --objects ycb|NAME,...")
-    return [("object", i, name, {"objects": name}) for i, name in enumerate(items, start=1)]
+    return [("object", i, name, {"objects": one_item(options.objects, name)}) for i, name in enumerate(items, start=1)]
 
 
 def subject_cells(options: EnvOptions) -> list[Cell]:

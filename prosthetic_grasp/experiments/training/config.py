@@ -118,6 +118,14 @@ class TrainConfig:
     )
     target_entropy: float = option(-1.0, "target entropy per action dimension, when learn_alpha is on")
     critic_layer_norm: bool = option(False, "LayerNorm in the hidden layers of V and Q (as in RLPD; off in the paper)")
+    critic_ensemble: int = option(
+        0, "an ensemble of this many Q critics (REDQ: V's target from the lower of two drawn at each update, the "
+        "policy from their mean); 0: off (one critic, or two with twin_q)", bounds=(0, math.inf),
+    )  # fmt: skip
+    crossq: bool = option(
+        False, "CrossQ's critics: batch renormalization in V and Q and no target V (V of s and s' in one pass); "
+        "replaces LayerNorm where both are on",
+    )  # fmt: skip
     bc_weight: float = option(
         0.0, "behaviour cloning of the batch's expert samples where Q prefers the expert (Q-filter); 0 = off",
         bounds=(0, math.inf),
@@ -196,7 +204,7 @@ RETIRED_FIELDS: tuple[str, ...] = ("fused_update",)
 
 
 ADDED_FIELDS: dict[str, Any] = {"residual": False, "test_same_episodes": False, "demonstrator": "",
-                                "confirm_episodes": 0}  # fmt: skip
+                                "confirm_episodes": 0, "critic_ensemble": 0, "crossq": False}  # fmt: skip
 """Fields added after configs were first saved, with the behaviour of the versions before them: a config.json
 without the field gets this value, not the preset's (a preset may have taken the field up since)."""
 
@@ -299,6 +307,9 @@ def validate(c: TrainConfig) -> None:
         raise ConfigError(str(exc)) from None
     if c.frames is None and c.episodes is None:
         raise ConfigError("no budget: set episodes or frames")
+    if c.critic_ensemble == 1:
+        raise ConfigError("critic_ensemble=1 is not an ensemble: give 0 (off: one critic, or two with twin_q) or a "
+                          "size of at least 2, e.g. 5")  # fmt: skip
     if c.bc_weight > 0 and c.beta == 0:
         raise ConfigError(f"bc_weight={c.bc_weight} clones the expert samples of a batch: it needs beta > 0")
     cores = usable_cores()

@@ -67,7 +67,7 @@ def sac_settings(config: TrainConfig) -> SACSettings:
         layers=config.layers, twin_q=config.twin_q, learn_alpha=config.learn_alpha,
         target_entropy=config.target_entropy * config.env.n_actions(),
         critic_layer_norm=config.critic_layer_norm, bf16=config.bf16, bc_weight=config.bc_weight,
-        initial_alpha=INITIAL_ALPHA,
+        initial_alpha=INITIAL_ALPHA, critic_ensemble=config.critic_ensemble, crossq=config.crossq,
     )  # fmt: skip
 
 
