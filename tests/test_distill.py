@@ -181,6 +181,13 @@ def test_the_exported_student_runs_on_the_controller_as_in_python(teacher_dir, t
         controller(obs["sensed"])
     with pytest.raises(ValueError, match="onnxruntime"):
         GraspController(tmp_path / "s.onnx", backend="numpy")
+    # the scorer (`benchmark FILE.onnx`) runs a student on ONNX Runtime, the one backend for its convolutions
+    from prosthetic_grasp.experiments.studies.benchmark import _OnnxPolicy
+
+    scored = _OnnxPolicy(str(tmp_path / "s.onnx"))
+    assert scored.controller.backend == "onnxruntime"
+    obs, info = env.reset(seed=11)
+    np.testing.assert_array_equal(scored(obs, info), controller(obs))
     assert main(["export", str(out), "--format", "torchscript", "--out", str(tmp_path / "s.pt")]) == 0
     scripted = torch.jit.load(str(tmp_path / "s.pt"))
     image, sensed = torch.as_tensor(obs["image"])[None], torch.as_tensor(obs["sensed"])[None]

@@ -21,7 +21,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -38,6 +38,9 @@ from prosthetic_grasp.experiments.studies.solvability import GRASP_POINT_SEED
 from prosthetic_grasp.experiments.training.manifest import write_manifest
 from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, make_expert
 from prosthetic_grasp.tasks import REACH_SEED, TASKS, Task, task
+
+if TYPE_CHECKING:
+    from prosthetic_grasp.runtime import GraspController
 
 assert REACH_SEED == GRASP_POINT_SEED, "a reach task's episodes are the oracle's"
 UNIT_FIELDS = ("unit", "policy", "episode", "seed", "success", "outcome")
@@ -100,9 +103,7 @@ class Controller:
             options = load_run_policy(run).env_options
             return {k: getattr(options, k) for k in (*POLICY_INPUT, "action_mode", "hand")}
         if self.kind == "onnx":
-            from prosthetic_grasp.runtime import GraspController
-
-            meta = GraspController(self.spec, backend="numpy").metadata
+            meta = exported_controller(self.spec).metadata
             if meta.get("kind") == "student":
                 return {"obs_set": "O6"} | ({"hand": meta["hand"]} if "hand" in meta else {})
             keep = ("obs_set", "obs_extra", "action_mode", "obs_history", "obs_history_step", "hand")
@@ -186,13 +187,25 @@ class _CallablePolicy:
         return action
 
 
+def exported_controller(path: str) -> GraspController:
+    """An exported file on the torch-free runtime: the NumPy backend for a state policy (no ONNX Runtime needed),
+    ONNX Runtime for a palm-camera student (the backend that runs its convolutions)."""
+    from prosthetic_grasp.runtime import METADATA_KEY, GraspController
+
+    try:
+        import onnx
+    except ImportError:  # (the NumPy backend reads the file with onnx: without it, ONNX Runtime runs both kinds)
+        return GraspController(path)
+    props = onnx.load(path, load_external_data=False).metadata_props
+    kind = json.loads(next((p.value for p in props if p.key == METADATA_KEY), "{}")).get("kind")
+    return GraspController(path, backend="onnxruntime" if kind == "student" else "numpy")
+
+
 class _OnnxPolicy:
     """An exported controller as a Policy: reset at each episode's first step (info["world"] is there)."""
 
     def __init__(self, path: str) -> None:
-        from prosthetic_grasp.runtime import GraspController
-
-        self.controller = GraspController(path, backend="numpy")
+        self.controller = exported_controller(path)
 
     def __call__(self, obs: Any, info: Mapping[str, Any]) -> np.ndarray:
         if "world" in info:
@@ -267,12 +280,10 @@ def _unit_rows(t: Task, unit: str, world: EnvOptions, policies: list[tuple[str, 
 
 def check_input_size(controller: Controller, t: Task) -> None:
     """BenchmarkError when an exported controller reads another number of values than the task's observation."""
-    from prosthetic_grasp.runtime import GraspController
-
     world = controller.world(t)
     if world.obs_set == "O6":
         return
-    want = GraspController(controller.spec, backend="numpy").n_obs
+    want = exported_controller(controller.spec).n_obs
     env = ProstheticGraspEnv(world)
     got = int(np.prod(env.observation_space.shape or (0,)))
     env.close()
