@@ -8,8 +8,9 @@ import pytest
 
 from prosthetic_grasp.cli import main
 from prosthetic_grasp.env import objects
+from prosthetic_grasp.env.catalogue import CATALOGUE
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
-from prosthetic_grasp.env.objects import CATALOGUE, object_draw
+from prosthetic_grasp.env.objects import object_draw
 from prosthetic_grasp.env.options import EnvOptionError, EnvOptions
 from prosthetic_grasp.experiments.rollout import run_episode
 from prosthetic_grasp.expert import ScriptedExpert

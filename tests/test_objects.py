@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from prosthetic_grasp.cli import main
+from prosthetic_grasp.env.catalogue import CATALOGUE, SIZE_LIMITS, YCB_ITEMS, check_item
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
-from prosthetic_grasp.env.objects import CATALOGUE, SIZE_LIMITS, YCB_ITEMS, check_item, object_draw, parse_objects
+from prosthetic_grasp.env.objects import object_draw, parse_objects
 from prosthetic_grasp.env.options import EnvOptionError, EnvOptions
 from prosthetic_grasp.experiments.rollout import run_episode
 from prosthetic_grasp.expert import ScriptedExpert

@@ -82,7 +82,7 @@ def test_an_exported_history_policy_keeps_the_history_on_the_controller(tmp_path
 
 
 def test_object_size_is_the_placed_items_width_and_height_after_the_set():
-    from prosthetic_grasp.env.objects import CATALOGUE
+    from prosthetic_grasp.env.catalogue import CATALOGUE
 
     plain = ProstheticGraspEnv(objects="plum,apple,cracker_box,paper_cylinder")
     sized = ProstheticGraspEnv(objects="plum,apple,cracker_box,paper_cylinder", obs_extra="object_size", obs_set="O3")

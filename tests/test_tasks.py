@@ -52,7 +52,7 @@ def test_every_task_is_a_gymnasium_id_and_v0_stays_the_papers_world():
 
 
 def test_the_ycb_task_holds_items_out_of_training():
-    from prosthetic_grasp.env.objects import YCB_ITEMS
+    from prosthetic_grasp.env.catalogue import YCB_ITEMS
 
     t = TASKS["ProstheticGrasp-YCB-v1"]
     assert set(t.held_out).isdisjoint(t.train) and sorted((*t.train, *t.held_out)) == sorted(YCB_ITEMS)

@@ -17,10 +17,10 @@ from prosthetic_grasp.cli.common import (
     make_env,
     positive_int,
 )
+from prosthetic_grasp.env.catalogue import catalogue_facts, catalogue_markdown
 from prosthetic_grasp.env.hand_check import format_report as format_hand_report
 from prosthetic_grasp.env.hand_check import hand_report
 from prosthetic_grasp.env.hands import HandError
-from prosthetic_grasp.env.objects import catalogue_facts, catalogue_markdown
 from prosthetic_grasp.experiments.datasets.demos import open_dataset, record_demos
 from prosthetic_grasp.experiments.rollout import record_rollouts
 from prosthetic_grasp.expert import SCRIPTED_POLICIES, scripted_policy
@@ -94,7 +94,7 @@ def _cmd_demos(args: argparse.Namespace) -> int:
 
 def objects_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("objects", help="the catalogue of objects of daily life (--objects): sizes, masses, friction",
-                       description="Every item `--objects` may name (env/objects.py): the YCB set's number, the "
+                       description="Every item `--objects` may name (env/catalogue.py): the YCB set's number, the "
                        "primitive it is built from, its size (m), mass (kg) and friction coefficient.")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.add_argument("--check", metavar="PATH", default=None,

@@ -17,9 +17,9 @@ from gymnasium import spaces
 
 from prosthetic_grasp.env import scene_constants as sc
 from prosthetic_grasp.env.actions import checked_action
+from prosthetic_grasp.env.catalogue import CatalogueItem
 from prosthetic_grasp.env.hands import HandSpec, load_hand
 from prosthetic_grasp.env.human_reaches import HumanReach
-from prosthetic_grasp.env.objects import CatalogueItem
 from prosthetic_grasp.env.observations import (
     OBS_SETS,
     PIXEL_OBS_SETS,

@@ -6,11 +6,11 @@ shows the format:
     shape = "cylinder"          # cylinder, box, sphere, ellipsoid, mug or capsule
     size = [0.080, 0.095]       # m, per shape as in the built-in catalogue (cylinder: diameter, height)
     mass = 0.240                # kg
-    material = "ceramic"        # a material of objects.FRICTION, or give friction = 0.6 instead
+    material = "ceramic"        # a material of catalogue.FRICTION, or give friction = 0.6 instead
     front = false               # optional: its yaw is drawn at each reset (default: as the shape's)
     source = "measured in the lab, 2026-12"   # optional: where the numbers come from
 
-Every item is checked as the built-in ones are (objects.SIZE_LIMITS); a problem is one line naming the file, the
+Every item is checked as the built-in ones are (catalogue.SIZE_LIMITS); a problem is one line naming the file, the
 item and the field.
 """
 
@@ -23,7 +23,7 @@ from typing import Any
 
 import tomllib
 
-from prosthetic_grasp.env.objects import CATALOGUE, FRICTION, CatalogueItem, check_item
+from prosthetic_grasp.env.catalogue import CATALOGUE, FRICTION, CatalogueItem, check_item
 
 SHAPE_SIZES: dict[str, tuple[str, ...]] = {
     "cylinder": ("diameter", "height"),

@@ -76,7 +76,7 @@ GRID: dict[str, list[tuple[str, dict[str, Any]]]] = {
                 ("all of YCB", {"objects": "ycb"})],
 }  # fmt: skip
 """The perturbation families of `evaluate --robustness` and their levels, mild to severe; `objects` draws items of
-the YCB catalogue (env/objects.py) instead of the paper's cylinder."""
+the YCB catalogue (env/catalogue.py) instead of the paper's cylinder."""
 
 # CAMERA_FAMILIES (prosthetic_grasp/tasks.py, its one owner): the families that change only what a camera sees, in
 # the grid of a palm-camera (O6) policy only.
