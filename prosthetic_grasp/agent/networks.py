@@ -24,6 +24,10 @@ class BatchRenorm1d(nn.Module):
     [1 / r_max, r_max] and [-d_max, d_max] (after `warmup` updates; plain batch norm before); in evaluation, by the
     running statistics alone. No affine parameters: the next Linear absorbs them."""
 
+    running_mean: torch.Tensor
+    running_var: torch.Tensor
+    steps: torch.Tensor
+
     def __init__(self, n: int, momentum: float = 0.01, r_max: float = 3.0, d_max: float = 5.0,
                  warmup: int = 10_000, eps: float = 1e-3) -> None:  # fmt: skip
         super().__init__()
@@ -38,7 +42,7 @@ class BatchRenorm1d(nn.Module):
         mean, var = x.mean(0), x.var(0, unbiased=False)
         std, running_std = (var + self.eps).sqrt(), (self.running_var + self.eps).sqrt()
         y = (x - mean) / std
-        if self.steps >= self.warmup:
+        if int(self.steps) >= self.warmup:
             r = (std.detach() / running_std).clamp(1 / self.r_max, self.r_max)
             d = ((mean.detach() - self.running_mean) / running_std).clamp(-self.d_max, self.d_max)
             y = y * r + d
