@@ -182,7 +182,7 @@ def test_the_exported_student_runs_on_the_controller_as_in_python(teacher_dir, t
     with pytest.raises(ValueError, match="onnxruntime"):
         GraspController(tmp_path / "s.onnx", backend="numpy")
     # the scorer (`benchmark FILE.onnx`) runs a student on ONNX Runtime, the one backend for its convolutions
-    from prosthetic_grasp.experiments.studies.benchmark import _OnnxPolicy
+    from prosthetic_grasp.experiments.studies.controllers import _OnnxPolicy
 
     scored = _OnnxPolicy(str(tmp_path / "s.onnx"))
     assert scored.controller.backend == "onnxruntime"

@@ -12,7 +12,8 @@ import pytest
 import prosthetic_grasp  # noqa: F401 - registers the tasks
 from prosthetic_grasp import tasks as task_registry
 from prosthetic_grasp.cli import main
-from prosthetic_grasp.experiments.studies.benchmark import Controller, score_unit, task_cells
+from prosthetic_grasp.experiments.studies.benchmark import score_unit, task_cells
+from prosthetic_grasp.experiments.studies.controllers import Controller
 from prosthetic_grasp.experiments.studies.score_card import ORACLE_DIR
 from prosthetic_grasp.experiments.studies.solvability import GRASP_POINT_SEED, reach_outcomes, read_table
 from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, member_index

@@ -54,12 +54,8 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
 def cmd_benchmark(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from prosthetic_grasp.experiments.studies.benchmark import (
-        BenchmarkError,
-        ControllerCrashed,
-        plan_benchmark,
-        run_benchmark,
-    )
+    from prosthetic_grasp.experiments.studies.benchmark import plan_benchmark, run_benchmark
+    from prosthetic_grasp.experiments.studies.controllers import BenchmarkError, ControllerCrashed
     from prosthetic_grasp.experiments.studies.ray_engine import RayEngineError
 
     if args.engine != "ray" or args.address is None:  # a cluster may offer more CPUs than this machine
