@@ -29,12 +29,6 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from machine import describe_machine  # noqa: E402
 
-SLOW = ["--preset", "fast", "--hand", str(Path(__file__).parent.parent / "tests/data/slow_hand")]
-SETTINGS_BASE = {
-    "fast-authors": ["--preset", "fast", "--hand", "authors"],
-    "fast-three-finger": ["--preset", "fast", "--hand", str(Path(__file__).parent.parent / "tests/data/three_finger")],
-    "fast-fast2x": ["--preset", "fast", "--closing-time", "0.785"],
-}
 SETTINGS = {
     "paper": ["--preset", "paper"],
     "rl-only": ["--preset", "paper", "--beta", "0"],
@@ -64,34 +58,29 @@ SETTINGS = {
     "paper-tested-often": ["--preset", "paper", "--episodes", "200", "--test-every-epochs", "2"],
     # Best-policy selection confirmed on 30 more episodes (issue 43): the same training as `fast`, seed for seed.
     "fast-confirm30": ["--preset", "fast", "--confirm-episodes", "30"],
-    # The fast preset on other hands (issue 43, item 5): the authors', the three-finger test hand, ours declared
-    # twice as slow (tests/data/slow_hand: 3.14 s open to closed) and ours twice as fast (closing_time 0.785 s).
-    "fast-authors": ["--preset", "fast", "--hand", "authors"],
-    "fast-three-finger": ["--preset", "fast", "--hand", str(Path(__file__).parent.parent / "tests/data/three_finger")],
-    "fast-slow2x": ["--preset", "fast", "--hand", str(Path(__file__).parent.parent / "tests/data/slow_hand")],
-    "fast-fast2x": ["--preset", "fast", "--closing-time", "0.785"],
-    # The same learner as a residual on the hand's own expert (residual=true: the policy's correction of zero is
-    # the expert), on ours and on the authors' hand.
     # Critics of other kinds inside the one SAC (issue 43): a REDQ-style ensemble of 5 Q critics, and CrossQ's
     # batch-renormalized critics without a target V (replacing LayerNorm).
     "fast-ensemble5": ["--preset", "fast", "--critic-ensemble", "5"],
     "fast-crossq": ["--preset", "fast", "--crossq", "true"],
-    "fast-residual": ["--preset", "fast", "--residual", "true"],
-    "fast-authors-residual": ["--preset", "fast", "--hand", "authors", "--residual", "true"],
-    "fast-three-finger-residual": ["--preset", "fast", "--residual", "true",
-                                   "--hand", str(Path(__file__).parent.parent / "tests/data/three_finger")],
-    "fast-slow2x-residual": ["--preset", "fast", "--residual", "true",
-                             "--hand", str(Path(__file__).parent.parent / "tests/data/slow_hand")],
-    "fast-fast2x-residual": ["--preset", "fast", "--residual", "true", "--closing-time", "0.785"],
-    # What keeps a residual from unlearning an expert that already grasps (issue 43): stronger cloning, a slower
-    # learner, more of each batch from D' (corrections of zero), on ours and on the slow hand, where it drifted most.
-    **{f"{name}-residual-{tag}": [*base, "--residual", "true", *extra]
-       for name, base in (("fast", ["--preset", "fast"]), ("fast-slow2x", SLOW))
-       for tag, extra in (("bc5", ["--bc-weight", "5"]), ("lr1e-4", ["--lr", "1e-4"]), ("beta0.5", ["--beta", "0.5"]))},
-    # The slower residual on the other three hands.
-    **{f"{name}-residual-lr1e-4": [*SETTINGS_BASE[name], "--residual", "true", "--lr", "1e-4"]
-       for name in ("fast-authors", "fast-three-finger", "fast-fast2x")},
 }
+HANDS = {
+    "fast-authors": ["--hand", "authors"],
+    "fast-three-finger": ["--hand", str(Path(__file__).parent.parent / "tests/data/three_finger")],
+    "fast-slow2x": ["--hand", str(Path(__file__).parent.parent / "tests/data/slow_hand")],
+    "fast-fast2x": ["--closing-time", "0.785"],
+}
+"""The fast preset on other hands (issue 43, item 5): the authors', the three-finger test hand, ours declared twice
+as slow (tests/data/slow_hand: 3.14 s open to closed) and ours twice as fast (closing_time 0.785 s)."""
+SETTINGS |= {name: ["--preset", "fast", *extra] for name, extra in HANDS.items()}
+# The same learner as a residual on each hand's own expert (residual=true: the policy's correction of zero is the
+# expert); then what keeps it from unlearning an expert that already grasps: stronger cloning and more of each batch
+# from D' (corrections of zero) on ours and the slow hand, where it drifted most, and a slower learner on every hand.
+SETTINGS |= {f"{name}-residual": ["--preset", "fast", *extra, "--residual", "true"]
+             for name, extra in {"fast": [], **HANDS}.items()}  # fmt: skip
+SETTINGS |= {f"{name}-residual-{tag}": [*SETTINGS[f"{name}-residual"], *more]
+             for name in ("fast", "fast-slow2x")
+             for tag, more in (("bc5", ["--bc-weight", "5"]), ("beta0.5", ["--beta", "0.5"]))}  # fmt: skip
+SETTINGS |= {f"{name}-residual-lr1e-4": [*SETTINGS[f"{name}-residual"], "--lr", "1e-4"] for name in ("fast", *HANDS)}
 
 
 def run_one(setting: str, seed: int, episodes: int | None, out: Path) -> Path:
