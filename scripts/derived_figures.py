@@ -93,7 +93,7 @@ def figures() -> dict[Path, dict]:
         },
         DATA / "fig4b" / "derived.json": {
             "trial minutes, 0 < beta < 1": trial_minutes(
-                [f for f in sorted((DATA / "fig4b" / "trials").glob("beta_0.*.csv"))], "trials/beta_0.*-seed*.csv"),
+                sorted((DATA / "fig4b" / "trials").glob("beta_0.*.csv")), "trials/beta_0.*-seed*.csv"),
         },
     }  # fmt: skip
 

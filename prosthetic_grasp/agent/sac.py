@@ -180,10 +180,11 @@ class SAC:
         (total + losses["loss_alpha"] if self.alpha_opt is not None else total).backward()
         for opt in opts:
             opt.step()
-        with torch.no_grad():
-            tau = 0.0 if self.settings.crossq else self.settings.tau  # (CrossQ has no target network)
-            for p, tp in zip(self.value.parameters(), self.value_target.parameters()):
-                tp.mul_(1.0 - tau).add_(p, alpha=tau)
+        if not self.settings.crossq:  # (CrossQ has no target network)
+            with torch.no_grad():
+                tau = self.settings.tau
+                for p, tp in zip(self.value.parameters(), self.value_target.parameters()):
+                    tp.mul_(1.0 - tau).add_(p, alpha=tau)
         self.updates += 1
         return {k: float(v.detach()) for k, v in losses.items()}
 

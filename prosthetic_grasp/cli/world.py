@@ -113,7 +113,8 @@ def _cmd_objects(args: argparse.Namespace) -> int:
         items = read_object_file(args.check)
     except ObjectFileError as exc:
         raise UsageError(str(exc)) from None
-    facts = {name: catalogue_facts(items)[name] | {"turns": item.turns} for name, item in items.items()}
+    facts = catalogue_facts(items)
+    facts = {name: facts[name] | {"turns": item.turns} for name, item in items.items()}
     if args.json:
         print(json.dumps(facts))
         return 0
