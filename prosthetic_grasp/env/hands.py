@@ -13,6 +13,7 @@ new hand is in docs/hands.md; `prosthetic-grasp hand check PATH` validates one.
 from __future__ import annotations
 
 import math
+import tomllib
 import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -23,7 +24,6 @@ from typing import Any
 
 import mujoco
 import numpy as np
-import tomllib
 
 from prosthetic_grasp.env.hand_lint import compiled_errors, model_errors
 from prosthetic_grasp.env.mjcf_files import resolve_files

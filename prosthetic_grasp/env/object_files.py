@@ -17,11 +17,10 @@ item and the field.
 from __future__ import annotations
 
 import math
+import tomllib
 from functools import cache
 from pathlib import Path
 from typing import Any
-
-import tomllib
 
 from prosthetic_grasp.env.catalogue import CATALOGUE, FRICTION, CatalogueItem, check_item
 
