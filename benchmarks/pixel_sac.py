@@ -42,6 +42,7 @@ def main() -> int:
     args = p.parse_args()
     from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import Logger
 
     torch.set_num_threads(args.threads)
     print(f"machine: {describe_machine()}, torch threads {args.threads}")
@@ -84,6 +85,7 @@ def main() -> int:
                     return False
             return True
 
+    model.set_logger(Logger(None, []))  # (SB3's default logger leaves a SB3-<date> folder in /tmp)
     model.learn(total_timesteps=args.frames, callback=ExpertStepsAndTests())
     minutes = (time.perf_counter() - started) / 60
     print(f"pixel SAC stopped at {model.num_timesteps} frames after {minutes:.1f} min "

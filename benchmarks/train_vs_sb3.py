@@ -77,6 +77,7 @@ def sb3(frames: int, test_every: int = 0, final_episodes: int = 0, seed: int = 0
         save: Path | None = None) -> float:  # fmt: skip
     """A peer's agent frames per second; with `test_every`, also tests like ours and stops at 95 % success."""
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import Logger
 
     env, expert_env = ProstheticGraspEnv(), ProstheticGraspEnv()
     expert = ScriptedExpert()
@@ -124,6 +125,7 @@ def sb3(frames: int, test_every: int = 0, final_episodes: int = 0, seed: int = 0
         return float(np.mean(wins))
 
     t0 = time.perf_counter()
+    model.set_logger(Logger(None, []))  # (SB3's default logger leaves a SB3-<date> folder in /tmp)
     model.learn(total_timesteps=frames, callback=ExpertSteps())
     fps = model.num_timesteps / (time.perf_counter() - t0)
     if save is not None:  # the policy where it stopped, for examples/sb3_controller.py and the benchmark

@@ -137,6 +137,7 @@ def test_stable_baselines3_multi_input_policy_runs_on_o6():
     sb3 = pytest.importorskip("stable_baselines3")
     env = ProstheticGraspEnv(obs_set="O6")  # (SB3's NatureCNN needs at least 36 px)
     model = sb3.SAC("MultiInputPolicy", env, buffer_size=200, learning_starts=10, batch_size=8, seed=0)
+    model.set_logger(sb3.common.logger.Logger(None, []))  # (SB3's default logger leaves a SB3-<date> folder in /tmp)
     model.learn(20)
     obs, _ = env.reset(seed=0)
     action, _ = model.predict(obs, deterministic=True)

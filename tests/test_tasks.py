@@ -225,6 +225,16 @@ def test_a_leave_one_subject_out_study_is_scored_fold_by_fold(tmp_path, monkeypa
     assert set(entry["units"]) == {"01", "02"} and all(u["held_out"] for u in entry["units"].values())
     rows = [r for f in sorted((out / t.id).glob("*.csv")) for r in csv.DictReader(f.open())]
     assert [(r["unit"], r["policy"]) for r in rows] == [("01", "holdout-01-seed0"), ("02", "holdout-02-seed0")]
+    # The same runs as a folder of links (how a lab gathers the students it distilled, one run directory each).
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    for trial in sorted((study / "trials").iterdir()):
+        (runs / f"fold-{trial.name[-8:-6]}").symlink_to(trial)
+    assert main(["benchmark", str(runs), "--tasks", "all", "--out", str(tmp_path / "card-runs")]) == 0
+    again = json.loads((tmp_path / "card-runs" / "score_card.json").read_text())
+    assert again["kind"] == "folder of runs" and again["tasks"][0]["units"] == entry["units"]
+    rows = [r for f in sorted((tmp_path / "card-runs" / t.id).glob("*.csv")) for r in csv.DictReader(f.open())]
+    assert [(r["unit"], r["policy"]) for r in rows] == [("01", "fold-01"), ("02", "fold-02")]
 
 
 def test_the_robustness_task_scores_the_grid_cell_by_cell():

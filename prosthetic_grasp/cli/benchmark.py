@@ -14,8 +14,10 @@ from prosthetic_grasp.tasks import TASKS
 def benchmark_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("benchmark", help="score a controller on the registered tasks: a score card (resumable)")
     p.add_argument("policy", metavar="POLICY",
-                   help="a run directory (train or distill), an .onnx file (export), module:function (a Python "
-                   "callable from observation to action) or a built-in expert (paper, reach, open, object, ...)")
+                   help="a run directory (train or distill); a human-loso experiment folder, or a folder of run "
+                   "directories (each subject of a reach task scored by the runs that held it out); an .onnx file "
+                   "(export); module:function (a Python callable from observation to action); or a built-in expert "
+                   "(paper, reach, open, object, ...)")
     p.add_argument("--tasks", default="all",
                    help=f"comma-separated task names, short (Paper, Reach-v1) or full ({', '.join(TASKS)}), or "
                    "all: every task the controller can take")  # fmt: skip

@@ -1,7 +1,7 @@
 """Score any controller on the registered tasks (`prosthetic-grasp benchmark`): a score card in JSON and Markdown.
 
 A controller (studies/controllers.py) is a run directory of `train` or `distill`, a `human-loso` experiment folder
-(each subject scored by the policies of the folds that held it out: the reach tasks' leave-one-subject-out
+or a folder of runs (each subject scored by the policies that held it out: the reach tasks' leave-one-subject-out
 protocol), an ONNX file of `export`, a Python callable given as `module:function` (observation in, action out: a
 lab's own controller, no training code of ours), or a built-in expert's name. Each task (prosthetic_grasp/tasks.py)
 is cut into units (a subject of a reach task, an item, or 25 seeds of a world), each unit's episodes are written to
@@ -24,6 +24,7 @@ from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.atomic_files import atomic_write_csv, atomic_write_text
 from prosthetic_grasp.experiments.rollout import Policy, run_episode
 from prosthetic_grasp.experiments.studies.controllers import (
+    STUDY_KINDS,
     BenchmarkError,
     Controller,
     ControllerCrashed,
@@ -40,7 +41,7 @@ from prosthetic_grasp.tasks import REACH_SEED, TASKS, Task, task
 
 assert REACH_SEED == GRASP_POINT_SEED, "a reach task's episodes are the oracle's"
 UNIT_FIELDS = ("unit", "policy", "episode", "seed", "success", "outcome")
-"""A unit's rows: `policy` names the fold's trial for a human-loso study (empty otherwise)."""
+"""A unit's rows: `policy` names the run that held the subject out for a study (empty otherwise)."""
 SEEDS_A_UNIT = 25
 
 
@@ -65,7 +66,7 @@ def score_unit(controller: Controller, task_id: str, unit: str) -> list[dict[str
     """The episodes of one unit: rows of UNIT_FIELDS."""
     t = TASKS[task_id]
     world = controller.world(t)
-    if controller.kind == "human-loso study":
+    if controller.kind in STUDY_KINDS:
         from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
 
         policies: list[tuple[str, Policy]] = [(n, load_run_policy(run)) for n, run in controller.fold_policies(unit)]

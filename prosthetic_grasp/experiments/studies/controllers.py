@@ -1,6 +1,6 @@
-"""What `prosthetic-grasp benchmark` scores: a controller named by POLICY (a run directory, a human-loso study, an
-exported ONNX file, a lab's `module:function` or a built-in expert), the world it takes on each task, and the
-checks made on it before any episode (studies/benchmark.py plans and runs the units)."""
+"""What `prosthetic-grasp benchmark` scores: a controller named by POLICY (a run directory, a human-loso study, a
+folder of runs, an exported ONNX file, a lab's `module:function` or a built-in expert), the world it takes on each
+task, and the checks made on it before any episode (studies/benchmark.py plans and runs the units)."""
 
 from __future__ import annotations
 
@@ -28,6 +28,8 @@ if TYPE_CHECKING:
     from prosthetic_grasp.runtime import GraspController
 
 EXPERTS: tuple[str, ...] = (*EXPERT_PRESETS, "object")
+STUDY_KINDS: tuple[str, ...] = ("human-loso study", "folder of runs")
+"""Controllers of several policies: each subject of a reach task is scored by those that held it out."""
 
 
 class BenchmarkError(ValueError):
@@ -53,6 +55,8 @@ class Controller:
                                      "or a run directory in it (trials/NAME)")  # fmt: skip
             return "human-loso study"
         if Path(self.spec).is_dir():
+            if not (Path(self.spec) / "config.json").is_file() and self.runs:
+                return "folder of runs"
             return "run directory"
         if self.spec.endswith(".onnx"):
             return "onnx"
@@ -63,18 +67,40 @@ class Controller:
         raise BenchmarkError(f"POLICY {self.spec!r} is neither a run directory, an .onnx file, module:function nor "
                              f"an expert ({', '.join(EXPERTS)})")  # fmt: skip
 
+    @cached_property
+    def runs(self) -> list[Path]:
+        """A folder of runs' run directories (its subfolders, or links to them, holding config.json and
+        policy.pt), sorted by name."""
+        return sorted(d for d in Path(self.spec).iterdir() if (d / "config.json").is_file() and
+                      (d / "policy.pt").is_file())  # fmt: skip
+
+    @cached_property
+    def run_subjects(self) -> dict[str, set[str]]:
+        """A folder of runs: the recorded subjects each run trained on, by its name (none for the minimum-jerk
+        transport)."""
+        subjects = {}
+        for run in self.runs:
+            options = EnvOptions.from_dict(json.loads((run / "config.json").read_text())["env"])
+            subjects[run.name] = {r.subject for r in options.human_reaches()} if options.transport == "human" else set()
+        return subjects
+
     def fold_policies(self, subject: str) -> list[tuple[str, Path]]:
-        """A human-loso study's trained policies that held `subject` out: (trial name, run directory)."""
+        """The policies that held `subject` out: (name, run directory), a human-loso study's trials of that fold
+        or a folder of runs' runs that did not train on it."""
+        if self.kind == "folder of runs":
+            return [(run.name, run) for run in self.runs if subject not in self.run_subjects[run.name]]
         trials = sorted((Path(self.spec) / "trials").glob(f"{FOLD_PREFIX}{subject}-seed*"))
         return [(t.name, t) for t in trials if (t / "policy.pt").is_file()]
 
     @cached_property
     def inputs(self) -> dict[str, Any]:
         """The observation options the controller reads (empty: it takes the task's); read from its files once."""
-        if self.kind in ("run directory", "human-loso study"):
+        if self.kind in ("run directory", *STUDY_KINDS):
             from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
 
             run = self.spec
+            if self.kind == "folder of runs":
+                return self._shared_inputs()
             if self.kind == "human-loso study":
                 found = sorted(Path(self.spec).glob(f"trials/{FOLD_PREFIX}*/policy.pt"))
                 if not found:
@@ -90,6 +116,21 @@ class Controller:
             keep = ("obs_set", "obs_extra", "action_mode", "obs_history", "obs_history_step", "hand")
             return {"obs_extra": ""} | {k: meta[k] for k in keep if k in meta}  # (files before 2026-12-24: no extras)
         return {}
+
+    def _shared_inputs(self) -> dict[str, Any]:
+        """A folder of runs' observation options, the same for every run (BenchmarkError names one that differs)."""
+        from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
+
+        seen: dict[str, Any] = {}
+        for run in self.runs:
+            options = load_run_policy(run).env_options
+            inputs = {k: getattr(options, k) for k in (*POLICY_INPUT, "action_mode", "hand")}
+            if seen and inputs != seen:
+                differs = next(k for k in inputs if inputs[k] != seen[k])
+                raise BenchmarkError(f"{run} reads {differs}={inputs[differs]!r}, {self.runs[0].name} "
+                                     f"{seen[differs]!r}: a folder of runs scores runs of one observation")  # fmt: skip
+            seen = inputs
+        return seen
 
     @cached_property
     def exported(self) -> tuple[dict[str, Any], int]:
@@ -116,8 +157,8 @@ class Controller:
     def world(self, t: Task) -> EnvOptions:
         """The task's world with the controller's observation; BenchmarkError when it cannot take the task."""
         world, wants = t.env_options(), dict(self.inputs)
-        if self.kind == "human-loso study" and t.split != "subjects":
-            raise BenchmarkError(f"{t.id} is not split by subject: a human-loso study scores on the reach tasks")
+        if self.kind in STUDY_KINDS and t.split != "subjects":
+            raise BenchmarkError(f"{t.id} is not split by subject: a {self.kind} scores on the reach tasks")
         if wants.get("hand", world.hand) != world.hand:
             raise BenchmarkError(f"{t.id} fixes hand={world.hand}; {self.spec} was trained with hand={wants['hand']}")
         camera = (wants.get("obs_set", world.obs_set) == "O6", world.obs_set == "O6")
