@@ -85,3 +85,18 @@ def test_expert_presets_and_the_reach_expert_on_both_transports(capsys):
     assert json.loads(capsys.readouterr().out)["success_rate"] == 1.0  # the paper's world still grasped
     assert main(["train", "--expert", "best", "--frames", "100"]) == 2
     assert "unknown expert 'best'; choose one of paper, reach" in capsys.readouterr().err
+
+
+def test_a_member_of_the_family_is_an_expert_by_its_index():
+    from prosthetic_grasp.experiments.training.config import ConfigError, make_config
+    from prosthetic_grasp.expert.scripted_expert import FAMILY, make_expert
+
+    member = make_expert("member:42")
+    assert isinstance(member, ScriptedExpert)
+    assert {k: getattr(member, k) for k in FAMILY[42]} == FAMILY[42]
+    assert make_config("human", expert="member:42").expert == "member:42"
+    with pytest.raises(ConfigError, match=r"choose one of paper, reach, open, object, oracle, member:0-47$"):
+        make_config(expert="member:48")
+    from prosthetic_grasp.experiments.studies.human_loso import _member  # (the column a LOSO report reads)
+
+    assert _member("member:42") == 42 and FAMILY[_member("reach")]["critical_distance"] == 0.3

@@ -81,6 +81,18 @@ def check_settings(obj: Any) -> None:
         object.__setattr__(obj, name, checked_value(name, getattr(obj, name), kind, optional, meta))
 
 
+def _numbered_runs(choices: list[str]) -> list[str]:
+    """Choices as a message lists them: a run of numbered ones (member:0, member:1, ...) as one, member:0-47."""
+    shown: list[str] = []
+    for c in choices:
+        prefix, _, number = c.rpartition(":")
+        if prefix and number.isdigit() and shown and shown[-1].startswith(f"{prefix}:"):
+            shown[-1] = f"{shown[-1].split('-')[0]}-{number}"
+        else:
+            shown.append(c)
+    return shown
+
+
 def _unit(meta: Mapping[str, Any]) -> str:
     """A setting's unit as a message appends it (" N/m"; none for a factor, "x")."""
     return f" {meta['unit']}" if meta["unit"] and meta["unit"] != "x" else ""
@@ -109,7 +121,8 @@ def checked_value(name: str, value: Any, kind: str, optional: bool, meta: Mappin
         if not isinstance(value, str):
             raise SettingError(f"{name}={value!r} must be text", name)
         if choices and value not in choices:
-            shown = ", ".join(c for c in choices if c) + (", or leave it empty" if "" in choices else "")
+            shown = ", ".join(_numbered_runs([c for c in choices if c]))
+            shown += ", or leave it empty" if "" in choices else ""
             raise SettingError(f"unknown {name} {value!r}; choose one of {shown}", name)
         return value
     if kind == "bool":

@@ -198,16 +198,19 @@ class ReachOracleExpert(MemberPerEpisode):
         super().__init__(members, ScriptedExpert(**base, n_actions=n_actions))
 
 
-EXPERTS: tuple[str, ...] = (*EXPERT_PRESETS, "object", "oracle")
+MEMBER_PREFIX = "member:"
+MEMBERS: tuple[str, ...] = tuple(f"{MEMBER_PREFIX}{i}" for i in range(len(FAMILY)))
+"""One member of FAMILY by its index, e.g. member:42 (what `solvable` and human-loso's tables number)."""
+EXPERTS: tuple[str, ...] = (*EXPERT_PRESETS, "object", "oracle", *MEMBERS)
 """The names `make_expert` (and the training option `expert`) accept."""
 
 
 def make_expert(name: str, n_actions: int = 1, hand: HandSpec | None = None) -> ScriptedExpert | MemberPerEpisode:
-    """The expert named `name`: a preset of `ScriptedExpert`, `"object"`, the member chosen per item, or `"oracle"`,
-    the member chosen per shipped recording. `"paper"` on a `hand` whose declaration has an `[expert]` table is
-    eq. (5) with that table's values (the authors' hand: fully open while approaching), and on a hand that declares
-    none but is slower than the paper's, eq. (5) retimed for it (`slower_hand_parameters`); the other presets are
-    the same on every hand."""
+    """The expert named `name`: a preset of `ScriptedExpert`, `"object"`, the member chosen per item, `"oracle"`,
+    the member chosen per shipped recording, or `"member:N"`, member N of FAMILY. `"paper"` on a `hand` whose
+    declaration has an `[expert]` table is eq. (5) with that table's values (the authors' hand: fully open while
+    approaching), and on a hand that declares none but is slower than the paper's, eq. (5) retimed for it
+    (`slower_hand_parameters`); the other presets and the members are the same on every hand."""
     if name == "paper" and hand is not None and hand.expert:
         return ScriptedExpert(**hand.expert_parameters, n_actions=n_actions)
     if name == "paper" and hand is not None and hand.slowdown > 1.0:
@@ -216,6 +219,8 @@ def make_expert(name: str, n_actions: int = 1, hand: HandSpec | None = None) -> 
         return ObjectExpert(n_actions=n_actions)
     if name == "oracle":
         return ReachOracleExpert(n_actions=n_actions)
+    if name in MEMBERS:
+        return ScriptedExpert(**FAMILY[int(name.removeprefix(MEMBER_PREFIX))], n_actions=n_actions)
     if name not in EXPERT_PRESETS:
         raise ValueError(f"unknown expert {name!r}; choose one of {', '.join(EXPERTS)}")
     return ScriptedExpert.preset(name, n_actions=n_actions)

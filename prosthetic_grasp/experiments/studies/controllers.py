@@ -21,13 +21,13 @@ from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.env.options import POLICY_INPUT, EnvOptions
 from prosthetic_grasp.experiments.rollout import Policy
 from prosthetic_grasp.experiments.studies.human_loso import FOLD_PREFIX
-from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, make_expert
+from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, MEMBERS, make_expert
 from prosthetic_grasp.tasks import Task
 
 if TYPE_CHECKING:
     from prosthetic_grasp.runtime import GraspController
 
-EXPERTS: tuple[str, ...] = (*EXPERT_PRESETS, "object")
+EXPERTS: tuple[str, ...] = (*EXPERT_PRESETS, "object", *MEMBERS)
 STUDY_KINDS: tuple[str, ...] = ("human-loso study", "folder of runs")
 """Controllers of several policies: each subject of a reach task is scored by those that held it out."""
 
@@ -64,8 +64,9 @@ class Controller:
             return "expert"
         if ":" in self.spec:
             return "callable"
+        experts = ", ".join((*EXPERT_PRESETS, "object", f"{MEMBERS[0]}-{len(MEMBERS) - 1}"))
         raise BenchmarkError(f"POLICY {self.spec!r} is neither a run directory, an .onnx file, module:function nor "
-                             f"an expert ({', '.join(EXPERTS)})")  # fmt: skip
+                             f"an expert ({experts})")  # fmt: skip
 
     @cached_property
     def runs(self) -> list[Path]:

@@ -37,7 +37,7 @@ from prosthetic_grasp.experiments.studies.study import Plan, StudyReport
 from prosthetic_grasp.experiments.studies.sweep_statistics import difference_interval, wilson_interval
 from prosthetic_grasp.experiments.studies.sweeps import Trial, trial_config, trial_dir
 from prosthetic_grasp.experiments.training.run_dir import POLICY_FILES
-from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, member_index
+from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, MEMBER_PREFIX, MEMBERS, member_index
 
 NAME = "human-loso"
 DEFAULT_BASE: dict[str, Any] = {"preset": "human"}
@@ -202,7 +202,9 @@ def oracle_reaches(out: Path, options: EnvOptions) -> int:
 
 
 def _member(expert: str) -> int:
-    """The family member that is the named expert preset."""
+    """The family member that is the named expert (a preset, or member:N)."""
+    if expert in MEMBERS:
+        return int(expert.removeprefix(MEMBER_PREFIX))
     return member_index(EXPERT_PRESETS[expert])
 
 

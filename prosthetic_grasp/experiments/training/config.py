@@ -91,7 +91,8 @@ class TrainConfig:
         "paper",
         "the scripted expert that fills D': paper (eq. 5 as published), reach (chosen on recorded reaches), open "
         "(fully open while approaching), object (the member of the expert family best on each item of --objects) or "
-        "oracle (a member that grasped each shipped recording)", choices=EXPERTS,
+        "oracle (a member that grasped each shipped recording) or member:N (member N of the 48 of `solvable`'s "
+        "expert family, e.g. the best fixed rule of a human-loso table)", choices=EXPERTS,
     )
     expert_dataset: str = option(
         "", "fill the expert buffer from this Minari dataset ('prosthetic-grasp demos') instead of live expert steps"
