@@ -138,6 +138,22 @@ def test_loso_on_a_lab_directory_reports_per_subject_and_resumes(lab, tmp_path, 
     assert {p: p.read_bytes() for p in out.rglob("metrics.csv")} == metrics
 
 
+def test_each_fold_can_learn_on_the_fixed_rule_it_chooses_on_its_training_subjects(lab, tmp_path):
+    out = tmp_path / "fold-rule"
+    argv = ["experiment", "human-loso", "--reaches", str(lab), "--seeds", "1", "--workers", "1", *TINY,
+            "--set", "expert=fold-rule", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    summary = json.loads((out / "loso.json").read_text())
+    assert summary["expert"] == "fold-rule" and summary["complete"]
+    for subject, entry in summary["subjects"].items():
+        config = json.loads((out / "trials" / f"holdout-{subject}-seed0" / "config.json").read_text())
+        best = entry["best_member_on_training_subjects"]
+        assert config["expert"] == f"member:{best['index']}" and best["is_the_expert"]
+        assert summary["expert_members"][subject]["index"] == best["index"] and entry["expert"] == entry["fold_rule"]
+    assert json.loads((out / "sweep.json").read_text())["base"]["expert"] == "fold-rule"
+    assert main([*argv, "--report-only"]) == 0 and json.loads((out / "loso.json").read_text()) == summary
+
+
 def test_oracle_tables_are_taken_only_from_a_study_of_the_same_world(lab, tmp_path):
     def study(name: str, **base: object) -> tuple[Path, EnvOptions]:
         d = tmp_path / name

@@ -222,6 +222,10 @@ def test_a_study_registered_beside_the_figures_plans_prepares_and_reports(tmp_pa
             calls.append(("prepare", (out / "trials").exists()))
             return StudyReport()
 
+        def settle(self, out, plan):
+            calls.append(("settle", len(plan.trials)))
+            return plan
+
         def report(self, out, plan):
             done = [t.name for t in plan.trials if (trial_dir(out, t) / "policy.pt").exists()]
             calls.append(("report", done))
@@ -231,7 +235,7 @@ def test_a_study_registered_beside_the_figures_plans_prepares_and_reports(tmp_pa
     base = {"frames": 200, "learning_starts": 100, "epoch_frames": 100, "test_every_epochs": 1, "test_episodes": 1,
             "hidden": 32, "buffer_size": 5000, "batch_size": 32}  # fmt: skip
     report = experiment.run_experiment("toy", 2, base=base, out=tmp_path / "toy", workers=1, progress=False)
-    assert calls == [("prepare", False), ("report", ["toy-seed0", "toy-seed1"])]
+    assert calls == [("prepare", False), ("settle", 2), ("report", ["toy-seed0", "toy-seed1"])]
     assert report.finished == 2 and report.held_out == {"finished": ["toy-seed0", "toy-seed1"]}
     saved = json.loads((tmp_path / "toy" / "trials" / "toy-seed1" / "config.json").read_text())
     assert saved["beta"] == 0.5 and saved["seed"] == 1  # the plan's base, each trial's seed

@@ -41,7 +41,8 @@ def experiment_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("experiment", help="a figure of the paper, or leave-one-subject-out, over seeds (resumable)")
     p.add_argument("name", choices=list(EXPERIMENT_NAMES),
                    help="fig4a: RL vs RL+IL; fig4b: beta; fig4c: observation sets; human-loso: on recorded reaches, "
-                   "train on all subjects but one and test on that one, for each subject (preset human); "
+                   "train on all subjects but one and test on that one, for each subject (preset human; --set "
+                   "expert=fold-rule: each fold on the family member best on its training subjects); "
                    "daily-objects: the daily preset over seeds, each measured per item, on the cylinder and over "
                    "the robustness grid")  # fmt: skip
     p.add_argument("--seeds", type=positive_int, default=5, help="seeds per setting (0, 1, ...)")

@@ -236,6 +236,9 @@ class DailyObjects:
     def prepare(self, out: Path, plan: Plan, sources: Sequence[Path], workers: int, progress: bool) -> StudyReport:
         return StudyReport()
 
+    def settle(self, out: Path, plan: Plan) -> Plan:
+        return plan
+
     def report(self, out: Path, plan: Plan) -> StudyReport:
         assert isinstance(plan.after, ObjectEvaluation)
         summary = daily_summary(out, plan.trials, plan.after.checkpoint)

@@ -138,20 +138,24 @@ def run_experiment(
         plan: Plan = study.plan(seeds, base, checkpoint)
     except ValueError as exc:
         raise ExperimentError(str(exc)) from None
-    trials, base, after = plan.trials, plan.base, plan.after
-    _check_request(name, trials, base, out, sources, report_only)
+    _check_request(name, plan.trials, plan.base, out, sources, report_only)
     try:
         spec = sweeps.sweep_spec(name, seeds, plan.spec_base)
         sweeps.check_or_write_spec(out, spec)
+    except ValueError as exc:
+        raise ExperimentError(str(exc)) from None
+    report = ExperimentReport(out, trials=len(plan.trials), finished=0)
+    if not report_only:
+        report.oracle_from = study.prepare(out, plan, sources, min(workers, default_workers()), progress).taken_from
+    try:
+        plan = study.settle(out, plan)
+        trials, base, after = plan.trials, plan.base, plan.after
         if not report_only:
             sweeps.check_trained_trials(out, trials, base)
             sweeps.check_policies_kept(out, trials, base, after)
         write_manifest(out, {**spec, "checkpoint": checkpoint, "report_only": report_only})
     except ValueError as exc:
         raise ExperimentError(str(exc)) from None
-    report = ExperimentReport(out, trials=len(trials), finished=0)
-    if not report_only:
-        report.oracle_from = study.prepare(out, plan, sources, min(workers, default_workers()), progress).taken_from
     report.reused = sweeps.reuse_finished(out, trials, base, sources)
 
     finished = sum(sweeps.is_finished(out, t, after) for t in trials)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import csv
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -51,6 +51,9 @@ COLUMNS: tuple[str, ...] = ("learned", "learned_solvable", "expert", "expert_sol
                             "oracle")  # fmt: skip
 """The rates of each held-out subject that the report averages over folds and tabulates, in the table's order."""
 FAILURES = OUTCOMES[1:]
+FOLD_RULE = "fold-rule"
+"""expert=fold-rule: each fold's expert (what fills D', the residual's base) is the member of the family that
+grasps most reaches of the fold's training subjects in the study's oracle tables: the fold's fixed rule."""
 
 
 class LosoError(ValueError):
@@ -79,10 +82,33 @@ def study_subjects(options: EnvOptions) -> list[str]:
     return subjects
 
 
-def make_trials(subjects: Sequence[str], seeds: int) -> list[Trial]:
-    """One trial per held-out subject and seed, seed by seed: it trains on every other subject."""
-    return [Trial(f"{FOLD_PREFIX}{held}", (("subjects", ",".join(s for s in subjects if s != held)),), seed)
-            for seed in range(seeds) for held in subjects]  # fmt: skip
+def make_trials(subjects: Sequence[str], seeds: int, experts: Mapping[str, str] | None = None) -> list[Trial]:
+    """One trial per held-out subject and seed, seed by seed: it trains on every other subject (with the expert
+    `experts` names for that subject's fold, if given)."""
+    def overrides(held: str) -> tuple[tuple[str, Any], ...]:
+        expert = (("expert", experts[held]),) if experts else ()
+        return (("subjects", ",".join(s for s in subjects if s != held)), *expert)
+
+    return [Trial(f"{FOLD_PREFIX}{held}", overrides(held), seed) for seed in range(seeds) for held in subjects]
+
+
+def fold_rules(out: Path, subjects: Sequence[str]) -> dict[str, str]:
+    """Each fold's fixed rule as an expert name (member:N): the member of the family that grasps most reaches of
+    the fold's training subjects in the study's oracle tables (the rule a lab could choose without the held-out
+    subject); LosoError when a subject's table is missing."""
+    tables = {s: oracle_dir(out) / f"{s}.csv" for s in subjects}
+    missing = [s for s, path in tables.items() if not path.exists()]
+    if missing:
+        raise LosoError(f"expert={FOLD_RULE} reads the oracle tables, and {oracle_dir(out)} lacks subject "
+                        f"{', '.join(missing)}'s: run the study without --report-only first")  # fmt: skip
+    rows = {s: read_table(path) for s, path in tables.items()}
+    return {held: f"{MEMBER_PREFIX}{_best_member([r for s in subjects if s != held for r in rows[s]])}"
+            for held in subjects}  # fmt: skip
+
+
+def _best_member(rows: Sequence[dict[str, Any]]) -> int:
+    """The member of the family that grasps most of `rows` (the first of equals)."""
+    return int(np.argmax(member_success(rows).mean(0)))
 
 
 def held_out_subject(trial: Trial) -> str:
@@ -221,8 +247,10 @@ def _rate(successes: Sequence[float]) -> dict[str, Any]:
 def loso_summary(out: Path, trials: Sequence[Trial], base: dict[str, Any], test: HeldOutTest) -> dict[str, Any]:
     """Per held-out subject: the learned policy (all seeds' tests pooled), the fixed expert and the oracle, over all
     reaches and over solvable ones, and how the learned policy failed; then the mean over subjects."""
-    expert = trial_config(trials[0], base).expert
-    member = _member(expert)
+    experts = {held_out_subject(t): trial_config(t, base).expert for t in trials}
+    members = {subject: _member(name) for subject, name in experts.items()}
+    by_fold = any(k == "expert" for t in trials for k, _ in t.overrides)  # (expert=fold-rule)
+    expert = FOLD_RULE if by_fold else experts[held_out_subject(trials[0])]
     oracle: dict[str, dict[str, Any]] = {}
     for path in sorted(oracle_dir(out).glob("*.csv")):
         oracle |= {r["reach"]: r for r in read_table(path)}
@@ -246,8 +274,9 @@ def loso_summary(out: Path, trials: Sequence[Trial], base: dict[str, Any], test:
                                 for s in sorted({int(r["seed"]) for r in rows})},
             "failures": {o: (sum(r["outcome"] == o for r in rows) / len(rows)) if rows else None for o in FAILURES},
         }  # fmt: skip
+        member = members[subject]
         others = [r for r in oracle.values() if r["subject"] != subject]
-        best = int(np.argmax(member_success(others).mean(0))) if others else None
+        best = _best_member(others) if others else None
         if best is not None:  # the member a fold would pick on its own training subjects: is it the expert used?
             entry["best_member_on_training_subjects"] = {"index": best, "is_the_expert": best == member}
         if reaches and best is not None:  # that member, a fixed rule chosen without the held-out subject
@@ -266,7 +295,9 @@ def loso_summary(out: Path, trials: Sequence[Trial], base: dict[str, Any], test:
         low, high = difference_interval(*_count(e["learned"]), *_count(rule))
         e["learned_minus_rule"] = {"difference": e["learned"]["rate"] - rule["rate"], "ci95": [low, high]}
     mean = {c: float(np.mean(v)) for c in COLUMNS if (v := [e[c]["rate"] for e in tested if e[c]["rate"] is not None])}
-    return {"expert": expert, "expert_member": FAMILY[member], "checkpoint": test.checkpoint,
+    one = {"expert_member": FAMILY[members[next(iter(members))]]} if expert != FOLD_RULE else {
+        "expert_members": {subject: FAMILY[m] | {"index": m} for subject, m in members.items()}}
+    return {"expert": expert, **one, "checkpoint": test.checkpoint,
             "subjects": subjects, "mean_over_subjects": mean, "folds_in_mean": len(tested),
             "complete": len(tested) == len(subjects),
             "folds_below_the_rule": [s for s, e in subjects.items() if e.get("below_the_rule")],
@@ -368,10 +399,22 @@ class LeaveOneSubjectOut:
 
     def plan(self, seeds: int, base: dict[str, Any], checkpoint: str) -> Plan:
         spec_base = {**DEFAULT_BASE, **base}
-        options = study_options(spec_base)
-        trials = make_trials(study_subjects(options), seeds)
-        each = {k: v for k, v in spec_base.items() if k != "subjects"}  # each fold sets its own
+        by_fold = spec_base.get("expert") == FOLD_RULE
+        options = study_options({**spec_base, "expert": "reach"} if by_fold else spec_base)
+        subjects = study_subjects(options)
+        # With expert=fold-rule every fold's config is checked with the `reach` expert until settle() reads the
+        # fold's own rule from the oracle tables that prepare() makes.
+        trials = make_trials(subjects, seeds, dict.fromkeys(subjects, "reach") if by_fold else None)
+        each = {k: v for k, v in spec_base.items() if k != "subjects" and not (by_fold and k == "expert")}
         return Plan(trials, each, spec_base, HeldOutTest(checkpoint), context=options)
+
+    def settle(self, out: Path, plan: Plan) -> Plan:
+        if plan.spec_base.get("expert") != FOLD_RULE:
+            return plan
+        subjects = sorted({held_out_subject(t) for t in plan.trials})
+        seeds = len({t.seed for t in plan.trials})
+        trials = make_trials(subjects, seeds, fold_rules(out, subjects))
+        return Plan(trials, plan.base, plan.spec_base, plan.after, plan.context)
 
     def prepare(self, out: Path, plan: Plan, sources: Sequence[Path], workers: int, progress: bool) -> StudyReport:
         """The oracle tables: taken from `sources` of the same world where they have them, the rest computed."""

@@ -51,6 +51,11 @@ class Study(Protocol):
         """What must exist before the trials run (human-loso: the oracle tables); nothing for a figure."""
         ...
 
+    def settle(self, out: Path, plan: Plan) -> Plan:
+        """The trials as they will run, once `prepare` has made what they depend on (human-loso with
+        expert=fold-rule: each fold's expert, read from the oracle tables); the plan itself for the others."""
+        ...
+
     def report(self, out: Path, plan: Plan) -> StudyReport:
         """The study's own report of the trials finished so far, beside the sweep's table and figure."""
         ...
@@ -71,6 +76,9 @@ class FigureSweep:
 
     def prepare(self, out: Path, plan: Plan, sources: Sequence[Path], workers: int, progress: bool) -> StudyReport:
         return StudyReport()
+
+    def settle(self, out: Path, plan: Plan) -> Plan:
+        return plan
 
     def report(self, out: Path, plan: Plan) -> StudyReport:
         return StudyReport()
