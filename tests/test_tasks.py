@@ -12,6 +12,7 @@ import pytest
 import prosthetic_grasp  # noqa: F401 - registers the tasks
 from prosthetic_grasp import tasks as task_registry
 from prosthetic_grasp.cli import main
+from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.studies.benchmark import score_unit, task_cells
 from prosthetic_grasp.experiments.studies.controllers import Controller
 from prosthetic_grasp.experiments.studies.score_card import ORACLE_DIR
@@ -35,7 +36,9 @@ def test_a_released_task_never_changes(task_id):
     """A changed default that moves a task must become a new version (keep this one, add -v2)."""
     assert task_id in TASKS, f"{task_id} was released and must stay registered"
     now, pinned = definition(TASKS[task_id]), PINNED[task_id]
-    changed = {k: (pinned["options"][k], v) for k, v in now["options"].items() if pinned["options"].get(k) != v}
+    defaults = {f.name: f.default for f in fields(EnvOptions)}  # an option added since: at its default, the old world
+    changed = {k: (pinned["options"].get(k, defaults[k]), v) for k, v in now["options"].items()
+               if pinned["options"].get(k, defaults[k]) != v}  # fmt: skip
     assert not changed, f"{task_id} changed {changed}: register a new version instead"
     assert {k: v for k, v in now.items() if k != "options"} == {k: v for k, v in pinned.items() if k != "options"}
 

@@ -19,6 +19,7 @@ from prosthetic_grasp.env import scene_constants as sc
 from prosthetic_grasp.env.actions import checked_action
 from prosthetic_grasp.env.catalogue import CatalogueItem
 from prosthetic_grasp.env.hands import HandSpec, load_hand
+from prosthetic_grasp.env.hold_test import HoldTest, hold_steps
 from prosthetic_grasp.env.human_reaches import HumanReach
 from prosthetic_grasp.env.observations import (
     OBS_SETS,
@@ -120,7 +121,9 @@ class ProstheticGraspEnv(gym.Env):
     Terminated when the object's centre of mass drops `drop_tolerance` (0.5 cm) below rest (it was
     knocked over). Truncated after 251 control steps (50 Hz), when the lift has ended; with human reaches,
     when the stretched recording and a 0.4 s hold have ended (`episode_steps`, at most `max_episode_steps`).
-    `info["is_success"]` is true when the episode earned reward and the object is still lifted.
+    `info["is_success"]` is true when the episode earned reward and the object is still lifted. With
+    `success="hold"` the episode goes on after the lift: the wrist bounces as a walking person carries the object
+    (3.1 cm peak to peak at 1.7 steps/s, 4 steps, 2.36 s; env/hold_test.py), and success is judged at its end.
 
     ## Hands
     `hand` (an option) chooses the hand: "ours" (the default, the project's HAPTIX-layout hand), "authors" (the
@@ -188,6 +191,8 @@ class ProstheticGraspEnv(gym.Env):
         self._renderer: mujoco.Renderer | None = None
 
         self.max_episode_steps = longest_episode(options, self.reaches, randomization.transport_duration or ())
+        if options.success == "hold":
+            self.max_episode_steps += hold_steps(sc.CONTROL_TIMESTEP)
         self.episode_steps = self.max_episode_steps
         self.action_space = spaces.Box(-1.0, 1.0, (options.n_actions(),), dtype=np.float32)
         self._layouts: dict[tuple[str, ...], list[tuple[str, int, int]]] = {}  # (set, extra...) -> its layout
@@ -241,7 +246,8 @@ class ProstheticGraspEnv(gym.Env):
         reward = self._reward(lift)
         self._episode_return += reward
         terminated = bool(lift < -self.options.drop_tolerance)
-        user_done = isinstance(self.transport, UserReplay) and self.transport.finished  # the recording played out
+        # the recording played out, or the walk after the lift ended
+        user_done = isinstance(self.transport, UserReplay | HoldTest) and self.transport.finished
         ended = self._steps >= self.episode_steps or user_done
         truncated = bool(ended and not terminated)
         obs, info = self._observe(lift)
@@ -251,11 +257,14 @@ class ProstheticGraspEnv(gym.Env):
         """The human's wrist (the mocap body) to the transport's next pose (`command`: the fingers' this step)."""
         assert self.transport is not None
         scene = self.scene
-        if isinstance(self.transport, UserReplay):  # the user watches the hand before moving on
+        inner = self.transport.inner if isinstance(self.transport, HoldTest) else self.transport
+        if isinstance(inner, UserReplay):  # the user watches the hand before moving on
+            assert isinstance(self.transport, UserReplay | HoldTest)
             self._recent_closure.append(scene.closure())
             self.transport.see(self.holds_object(closing=bool(np.mean(command) > 0)))
         scene.mocap_pos[scene.mocap_id] = self.transport.step()
-        if self.reaches and isinstance(self.transport, PathTransport | UserReplay):  # a recorded reach turns the hand
+        if self.reaches and isinstance(inner, PathTransport | UserReplay):  # a recorded reach turns the hand
+            assert isinstance(self.transport, PathTransport | UserReplay | HoldTest)
             scene.data.mocap_quat[scene.mocap_id] = self.transport.quat
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -281,7 +290,11 @@ class ProstheticGraspEnv(gym.Env):
                                          world["lateral_offset"] or 0.0, placed.height)  # fmt: skip
         facing = object_facing(world, yaw)
         path = episode_transport(self.np_random, self.options, self.reaches, world, start, grasp, yaw)
-        self.transport, self.episode_steps, self.current_reach = path.transport, path.n_steps, path.reach
+        transport, steps = path.transport, path.n_steps
+        if self.options.success == "hold":  # then the person walks off with it (env/hold_test.py)
+            transport = HoldTest(transport, path.n_steps, sc.CONTROL_TIMESTEP, user=isinstance(transport, UserReplay))
+            steps = transport.n_steps
+        self.transport, self.episode_steps, self.current_reach = transport, steps, path.reach
         scene.place(path.start, path.quat, self._rest_height, facing, self.hand.initial_closure)
         self._steps, self._episode_return = 0, 0.0
         self._initial_distance_xy = float(np.linalg.norm(scene.r_rel()[:2]))

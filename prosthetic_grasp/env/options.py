@@ -18,6 +18,7 @@ from prosthetic_grasp.env.carry import CARRIES, ArmImpedance
 from prosthetic_grasp.env.catalogue import CatalogueItem
 from prosthetic_grasp.env.finger_speed import SLOWEST, ClosingTimeError, closing_time_check
 from prosthetic_grasp.env.hands import HandError, load_hand
+from prosthetic_grasp.env.hold_test import SUCCESS_DEFINITIONS
 from prosthetic_grasp.env.human_reaches import HumanReach, ReachDataError, load_reaches, select_reaches
 from prosthetic_grasp.env.objects import item_named, object_draw, parse_objects
 from prosthetic_grasp.env.observations import EXTRA_ELEMENTS, IMAGE_CHANNELS, OBS_SET_NAMES, PIXEL_OBS_SETS
@@ -173,6 +174,11 @@ class EnvOptions:
     drop_tolerance: float = option(
         0.005, "the episode ends when the object drops this far below rest", unit="m", positive=True
     )
+    success: str = option(
+        "lift", "what counts as a grasp: lift (the paper's: the object still lifted when the lift ends) or hold (then "
+        "the wrist bounces as a walking person carries it, 3.1 cm peak to peak at 1.7 steps/s for 4 steps, and the "
+        "object must still be lifted at the end; docs/differences.md)", choices=SUCCESS_DEFINITIONS,
+    )  # fmt: skip
     transport_duration: float = option(
         6.0, "minimum-jerk reach's total time T: approach T/2, lift T/3", unit="s", positive=True
     )
