@@ -25,7 +25,7 @@ import numpy as np
 SUCCESS_DEFINITIONS: tuple[str, ...] = ("lift", "hold")
 HOLD_AMPLITUDE = 0.031 / 2  # m: half the trunk's 3.1 cm vertical excursion in a walking step (peak to peak 3.1 cm)
 HOLD_FREQUENCY = 1.7  # Hz: steps a second of free-living walking
-HOLD_CYCLES = 4  # steps of gait: 2.35 s at 1.7 Hz
+HOLD_CYCLES = 4  # steps of gait: 118 control steps, 2.36 s (bounce)
 
 
 def hold_steps(dt: float) -> int:
