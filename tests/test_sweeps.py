@@ -149,7 +149,10 @@ def test_workers_end_when_the_sweep_process_is_killed_alone(tmp_path, signal_nam
     out = tmp_path / "fig4a"
     cmd = [sys.executable, "-m", "prosthetic_grasp.cli", "experiment", "fig4a", "--seeds", "1", "--workers", "2",
            "--frames", "100000", "--out", str(out), *TINY_SET]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # (a process started by one that ignores SIGINT inherits the ignoring, as a shell's `cmd &` does: start the
+    # sweep as a terminal would, with SIGINT at its default)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # fmt: skip
     deadline = time.time() + 300
     while time.time() < deadline and len(list(out.glob("trials/*/metrics.csv"))) < 2:
         time.sleep(0.5)
@@ -169,7 +172,13 @@ def test_workers_end_when_the_sweep_process_is_killed_alone(tmp_path, signal_nam
     assert workers, "the sweep started no workers"
     os.kill(proc.pid, getattr(signal, signal_name))
     try:
-        proc.wait(timeout=60)  # its trials of 100,000 frames would take far longer
+        try:
+            proc.wait(timeout=60)  # its trials of 100,000 frames would take far longer
+        except subprocess.TimeoutExpired:
+            status = Path(f"/proc/{proc.pid}/status").read_text()
+            masks = {k: v for k, v in (line.split(":\t", 1) for line in status.splitlines() if ":\t" in line)
+                     if k in ("State", "SigIgn", "SigBlk", "SigCgt", "Threads")}  # fmt: skip
+            raise AssertionError(f"the sweep is still running 60 s after {signal_name}: {masks}") from None
         deadline = time.time() + 30
         while time.time() < deadline and any(Path(f"/proc/{pid}").exists() for pid in workers):
             time.sleep(0.2)
