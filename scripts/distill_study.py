@@ -20,8 +20,9 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from prosthetic_grasp.experiments.studies.human_loso import FOLD_PREFIX
+
 ROOT = Path(__file__).resolve().parents[1]
-FOLD_PREFIX = "holdout-"
 
 
 def teachers(study: Path, seed: int) -> dict[str, Path]:

@@ -79,11 +79,8 @@ class Controller:
     def run_subjects(self) -> dict[str, set[str]]:
         """A folder of runs: the recorded subjects each run trained on, by its name (none for the minimum-jerk
         transport)."""
-        subjects = {}
-        for run in self.runs:
-            options = EnvOptions.from_dict(json.loads((run / "config.json").read_text())["env"])
-            subjects[run.name] = {r.subject for r in options.human_reaches()} if options.transport == "human" else set()
-        return subjects
+        return {run.name: _trained_subjects(EnvOptions.from_dict(json.loads((run / "config.json").read_text())["env"]))
+                for run in self.runs}  # fmt: skip
 
     def fold_policies(self, subject: str) -> list[tuple[str, Path]]:
         """The policies that held `subject` out: (name, run directory), a human-loso study's trials of that fold
@@ -99,17 +96,16 @@ class Controller:
         if self.kind in ("run directory", *STUDY_KINDS):
             from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
 
-            run = self.spec
             if self.kind == "folder of runs":
                 return self._shared_inputs()
+            run = self.spec
             if self.kind == "human-loso study":
                 found = sorted(Path(self.spec).glob(f"trials/{FOLD_PREFIX}*/policy.pt"))
                 if not found:
                     raise BenchmarkError(f"{self.spec}: no trial of this study holds its policy.pt (a folder of "
                                          "small files only?); score the folder the study trained in")  # fmt: skip
                 run = str(found[0].parent)
-            options = load_run_policy(run).env_options
-            return {k: getattr(options, k) for k in (*POLICY_INPUT, "action_mode", "hand")}
+            return _policy_inputs(load_run_policy(run).env_options)
         if self.kind == "onnx":
             meta = self.exported[0]
             if meta.get("kind") == "student":
@@ -124,8 +120,7 @@ class Controller:
 
         seen: dict[str, Any] = {}
         for run in self.runs:
-            options = load_run_policy(run).env_options
-            inputs = {k: getattr(options, k) for k in (*POLICY_INPUT, "action_mode", "hand")}
+            inputs = _policy_inputs(load_run_policy(run).env_options)
             if seen and inputs != seen:
                 differs = next(k for k in inputs if inputs[k] != seen[k])
                 raise BenchmarkError(f"{run} reads {differs}={inputs[differs]!r}, {self.runs[0].name} "
@@ -152,7 +147,7 @@ class Controller:
 
         options = load_run_policy(self.spec).env_options
         if t.split == "subjects":
-            return {r.subject for r in options.human_reaches()} if options.transport == "human" else set()
+            return _trained_subjects(options)
         return set(parse_objects(options.objects)) if options.objects else set()
 
     def world(self, t: Task) -> EnvOptions:
@@ -196,6 +191,16 @@ class Controller:
         if not callable(fn):
             raise BenchmarkError(f"POLICY {self.spec}: {name} is not callable")
         return fn
+
+
+def _policy_inputs(options: EnvOptions) -> dict[str, Any]:
+    """What a trained policy reads of the world: its observation options, action mode and hand."""
+    return {k: getattr(options, k) for k in (*POLICY_INPUT, "action_mode", "hand")}
+
+
+def _trained_subjects(options: EnvOptions) -> set[str]:
+    """The recorded subjects a run of `options` trained on (none on the minimum-jerk transport)."""
+    return {r.subject for r in options.human_reaches()} if options.transport == "human" else set()
 
 
 class _CallablePolicy:
