@@ -169,15 +169,32 @@ def test_best_policy_ties_in_success_go_to_the_higher_return(tmp_path, monkeypat
 
 
 @pytest.mark.slow
-def test_fast_preset_learns_to_grasp_within_100_episodes(tmp_path):
+def test_the_fast_preset_before_the_residual_learns_to_grasp_from_demonstrations_within_100_episodes(tmp_path):
     from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
     from prosthetic_grasp.experiments.rollout import run_episodes
     from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy
 
     out = tmp_path / "fast"
-    assert main(["train", "--no-progress", "--preset", "fast", "--seed", "1", "--out", str(out)]) == 0
-    trainer = Trainer(make_config("fast", seed=1), out)
-    assert trainer.resume() and trainer.agent_episodes == 100
+    assert main(["train", "--no-progress", "--preset", "fast@3", "--seed", "1", "--out", str(out)]) == 0
+    trainer = Trainer(make_config("fast@3", seed=1), out)
+    assert trainer.resume() and trainer.agent_episodes == 100 and not trainer.config.residual
     learned = run_episodes(ProstheticGraspEnv(), TrainedPolicy.from_file(out / "best_policy.pt"), 30, seed=4242,
                            progress=False)  # fmt: skip
     assert learned.success_rate >= 0.8
+
+
+@pytest.mark.slow
+def test_the_fast_preset_keeps_grasping_on_the_authors_hand_with_no_flag_but_the_hand(tmp_path):
+    """fast@3 never grasped on the authors' hand (0 of 100 on 3 seeds); fast@4, a residual on the expert that hand
+    declares, must hold it through its 100 episodes: its final policy, not only the kept one."""
+    from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+    from prosthetic_grasp.env.options import EnvOptions
+    from prosthetic_grasp.experiments.rollout import run_episodes
+    from prosthetic_grasp.experiments.training.trained_policy import TrainedPolicy
+
+    out = tmp_path / "authors"
+    assert main(["train", "--no-progress", "--preset", "fast", "--hand", "authors", "--seed", "2", "--out",
+                 str(out)]) == 0  # fmt: skip
+    env = ProstheticGraspEnv(EnvOptions(hand="authors"))
+    final = run_episodes(env, TrainedPolicy.from_file(out / "policy.pt"), 30, seed=4242, progress=False)
+    assert final.success_rate >= 0.9

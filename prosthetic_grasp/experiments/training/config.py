@@ -20,7 +20,7 @@ class ConfigError(ValueError):
 COLLECTORS: tuple[str, ...] = ("inline", "process")
 """Where experience is collected: in the training loop itself, or in a second process (collection.py)."""
 
-FAST: dict[str, Any] = dict(
+FAST_V3: dict[str, Any] = dict(
     twin_q=True,
     learn_alpha=True,
     critic_layer_norm=True,
@@ -32,11 +32,16 @@ FAST: dict[str, Any] = dict(
     checkpoint_every_epochs=2,
     confirm_episodes=30,
 )
-"""The fast preset's learner: twin critics with LayerNorm, a learned temperature, behaviour cloning with a
-Q-filter, half the episodes started from expert states, 2 x 128 units, tests every 2 epochs, its best policy
-confirmed on 30 more episodes (since 2026-12-24, fast@3: 10 of 10 fresh seeds at >= 95 % on 100 fresh episodes
-against 8 of 10 without; docs/benchmarks.md), ablations in docs/benchmarks.md; until 2026-12-17 it had 2 x 256
-units, which `--hidden 256` restores."""
+"""The fast preset's learner until 2026-12-24 (fast@3): twin critics with LayerNorm, a learned temperature,
+behaviour cloning with a Q-filter, half the episodes started from expert states, 2 x 128 units, tests every 2
+epochs, its best policy confirmed on 30 more episodes; ablations in docs/benchmarks.md."""
+
+FAST: dict[str, Any] = {**FAST_V3, "residual": True, "lr": 1e-4}
+"""The fast preset (fast@4, since 2026-12-24): fast@3's learner as a residual on the expert the hand declares, at a
+third of the learning rate. The policy starts as that expert (a correction of zero) and a slower learner keeps
+it there, so every hand whose expert grasps gets a policy that grasps from its first test (docs/benchmarks.md,
+"What keeps the residual from unlearning"); fast@3 learned the grasp from the demonstrations in 70-100 episodes
+on our hand and never on the authors'."""
 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
@@ -46,7 +51,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     # imitated the `object` expert, which knows the item: `--set residual=false --set expert=object`), its best
     # checkpoint chosen on the same 40 test episodes at every test (2026-12-18; before: 10 fresh ones, the
     # `objects=ycb` mix). (Trained and measured with 2 x 256 units, the fast preset's size until 2026-12-17.)
-    "daily": {**FAST, "hidden": 256, "objects": "ycb,paper_cylinder", "expert": "reach", "residual": True,
+    "daily": {**FAST_V3, "hidden": 256, "objects": "ycb,paper_cylinder", "expert": "reach", "residual": True,
               "episodes": 600, "test_episodes": 40, "test_same_episodes": True, "confirm_episodes": 0},
     # Real reaches (docs/differences.md, "The `human` preset"): the recorded reaches of all shipped
     # subjects (narrow them with subjects=...), the expert chosen on recorded reaches, 600 agent episodes.
@@ -59,12 +64,33 @@ PRESETS: dict[str, dict[str, Any]] = {
 """Overrides of the TrainConfig defaults (and environment options) for each named preset."""
 
 
-PRESET_VERSIONS: dict[str, int] = {"paper": 1, "fast": 3, "daily": 2, "human": 2, "prosthesis": 1}
+PRESET_VERSIONS: dict[str, int] = {"paper": 1, "fast": 4, "daily": 2, "human": 2, "prosthesis": 1}
 """Each preset's version, recorded in config.json as NAME@VERSION (a config.json with none was written before
 versions were recorded, 2026-12-23). A preset whose meaning changes gets the next: fast@2 has 2 x 128 units since
-2026-12-17 (fast@1: 2 x 256), fast@3 confirms its best policy on 30 more episodes since 2026-12-24; daily@2 and
+2026-12-17 (fast@1: 2 x 256), fast@3 confirms its best policy on 30 more episodes since 2026-12-24, fast@4 is a
+residual at lr 1e-4 since 2026-12-24; daily@2 and
 human@2 learn a residual on the `reach` expert since 2026-12-18 (daily@1 imitated the `object` expert, human@1
 the `reach` expert, without a residual)."""
+
+PAST_PRESETS: dict[str, dict[str, Any]] = {
+    "fast@1": {**FAST_V3, "hidden": 256, "confirm_episodes": 0},
+    "fast@2": {**FAST_V3, "confirm_episodes": 0},
+    "fast@3": FAST_V3,
+    "human@1": dict(transport="human", expert="reach", episodes=600),
+}
+"""The values of earlier versions that `--preset NAME@VERSION` rebuilds (the current version is PRESETS)."""
+
+
+def preset_values(preset: str) -> dict[str, Any]:
+    """The overrides of `preset`: NAME for its current version, NAME@VERSION for that version's."""
+    name, _, version = preset.partition("@")
+    if not version or int(version) == PRESET_VERSIONS[name]:
+        return PRESETS[name]
+    if preset not in PAST_PRESETS:
+        kept = ", ".join(p for p in PAST_PRESETS if p.startswith(f"{name}@")) or "none"
+        raise ConfigError(f"preset {preset!r}: this package keeps the values of {name}@{PRESET_VERSIONS[name]} and "
+                          f"of earlier versions {kept}; a run of that day has the rest in its config.json")  # fmt: skip
+    return PAST_PRESETS[preset]
 
 
 def preset_name(preset: str) -> str:
@@ -78,10 +104,11 @@ class TrainConfig:
 
     preset: str = option(
         "paper",
-        "named starting point: paper (Table II, the paper's algorithm), fast (beyond the paper), human "
-        "(recorded reaches of every shipped subject), daily (every YCB item of --objects ycb) or prosthesis (the "
-        "human preset's learner in the prosthesis world); config.json records its version, e.g. fast@3 "
-        "(PRESET_VERSIONS)",
+        "named starting point: paper (Table II, the paper's algorithm), fast (beyond the paper: a residual on the "
+        "hand's expert), human (recorded reaches of every shipped subject), daily (every YCB item of --objects ycb) "
+        "or prosthesis (the human preset's learner in the prosthesis world); config.json records its version, e.g. "
+        "fast@4 (PRESET_VERSIONS), and NAME@VERSION rebuilds an earlier one kept in PAST_PRESETS (fast@3: the fast "
+        "preset before the residual)",
     )
     seed: int = option(0, "seed of networks, replay sampling and environments", bounds=(0, math.inf))
     env: EnvOptions = field(default_factory=EnvOptions, metadata={"help": "the environment's options (env/options.py)"})
@@ -233,7 +260,7 @@ def make_config(preset: str = "paper", **overrides: Any) -> TrainConfig:
     _check_preset(preset)
     name = preset_name(preset)
     learning, env = split_settings(overrides)
-    preset_learning, preset_env = split_settings(PRESETS[name])
+    preset_learning, preset_env = split_settings(preset_values(preset))
     env = {**preset_env, **{k: v for k, v in env.items() if v is not None}}
     label = preset if "@" in preset else f"{name}@{PRESET_VERSIONS[name]}"  # (a saved config keeps its version)
     values: dict[str, Any] = {"preset": label, **preset_learning}
