@@ -34,7 +34,7 @@ from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.experiments.atomic_files import atomic_write_text
 from prosthetic_grasp.experiments.training.config import make_config
 from prosthetic_grasp.experiments.training.trainer import TEST_SEED_OFFSET, Trainer
-from prosthetic_grasp.expert import ScriptedExpert
+from prosthetic_grasp.expert import ResidualOnExpert, ScriptedExpert
 
 sys.path.insert(0, str(Path(__file__).parent))
 import learning  # noqa: E402
@@ -55,13 +55,18 @@ PEERS: dict[str, tuple[str, int]] = {
     "sb3-h128": ("sac", 128),  # at the fast preset's 2 x 128
     "crossq-h128": ("crossq", 128),  # sb3-contrib CrossQ (batch renormalization, no target networks), 2 x 128
     "crossq": ("crossq", 0),  # CrossQ at its own defaults (actor 2 x 256, critic 2 x 1024)
+    "sb3-h128-residual": ("sac", 128),  # SB3 SAC at 2 x 128 learning a residual on the expert, at lr 1e-4 (fast@4's)
 }
 """The peers --peers may name: (algorithm, hidden units per layer; 0 for the library's default)."""
+RESIDUAL_PEERS = ("sb3-h128-residual",)
+"""Peers that act through ResidualOnExpert (a correction of the expert's command; the expert's transitions enter
+their buffer as corrections of zero, as ours do with `residual`), at the fast preset's lr 1e-4."""
 
 
 def make_peer(peer: str, env: ProstheticGraspEnv, seed: int):  # noqa: ANN201 - an SB3 model
     algo, hidden = PEERS[peer]
-    common = dict(learning_rate=3e-4, buffer_size=1_000_000, batch_size=128, gamma=0.99, train_freq=1,
+    lr = 1e-4 if peer in RESIDUAL_PEERS else 3e-4
+    common = dict(learning_rate=lr, buffer_size=1_000_000, batch_size=128, gamma=0.99, train_freq=1,
                   gradient_steps=1, learning_starts=1000, device="cpu", seed=seed)  # fmt: skip
     kwargs = {"net_arch": [hidden, hidden]} if hidden else {}
     if algo == "crossq":
@@ -79,7 +84,9 @@ def sb3(frames: int, test_every: int = 0, final_episodes: int = 0, seed: int = 0
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.logger import Logger
 
-    env, expert_env = ProstheticGraspEnv(), ProstheticGraspEnv()
+    residual = peer in RESIDUAL_PEERS
+    env = ResidualOnExpert(ProstheticGraspEnv()) if residual else ProstheticGraspEnv()
+    expert_env = ProstheticGraspEnv()
     expert = ScriptedExpert()
     model = make_peer(peer, env, seed)
     obs, info = expert_env.reset(seed=seed + 1)
@@ -92,7 +99,8 @@ def sb3(frames: int, test_every: int = 0, final_episodes: int = 0, seed: int = 0
             action = expert(state["obs"], state["info"])
             obs2, r, term, trunc, info = expert_env.step(action)
             buf = self.model.replay_buffer
-            buf.add(state["obs"][None], obs2[None], action[None], np.array([r]), np.array([term]),
+            stored = np.zeros_like(action) if residual else action  # a residual's expert step: no correction
+            buf.add(state["obs"][None], obs2[None], stored[None], np.array([r]), np.array([term]),
                     [{"TimeLimit.truncated": trunc}])  # fmt: skip
             if term or trunc:
                 obs2, info = expert_env.reset()
@@ -107,7 +115,7 @@ def sb3(frames: int, test_every: int = 0, final_episodes: int = 0, seed: int = 0
                     return False
             return True
 
-    test_env = ProstheticGraspEnv()
+    test_env = ResidualOnExpert(ProstheticGraspEnv()) if residual else ProstheticGraspEnv()
     n_tests = [0]
     reached: dict[str, float] = {}
 
@@ -220,7 +228,8 @@ def main() -> None:
     p.add_argument("--save-model", type=Path, default=None,
                    help="with --to-target and one --seed: save the peer's model (SB3 .zip) where it stopped")
     p.add_argument("--peers", nargs="+", default=["sb3"], choices=list(PEERS),
-                   help="with --to-target: the peers (sb3: SAC 2 x 256; sb3-h128; crossq-h128; crossq: its defaults)")
+                   help="with --to-target: the peers (sb3: SAC 2 x 256; sb3-h128; crossq-h128; crossq: its defaults; "
+                   "sb3-h128-residual: SB3 SAC learning a residual on the expert, as the fast preset does)")
     args = p.parse_args()
     torch.set_num_threads(1)
     if args.to_target and args.seeds:

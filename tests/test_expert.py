@@ -72,6 +72,17 @@ def test_expert_action_wrapper_puts_the_expert_action_into_info():
     assert info2["expert_action"] == pytest.approx(ScriptedExpert().act(info2))
 
 
+def test_a_correction_of_zero_through_the_residual_wrapper_is_the_expert():
+    from prosthetic_grasp.experiments.rollout import run_episode
+    from prosthetic_grasp.expert import ResidualOnExpert
+
+    env = ResidualOnExpert(ProstheticGraspEnv())
+    zero = run_episode(env, lambda obs, info: np.zeros(1, np.float32), 5)
+    expert = run_episode(ProstheticGraspEnv(), ScriptedExpert(), 5)
+    assert zero.success and zero.episode_return == pytest.approx(expert.episode_return)
+    assert not run_episode(env, lambda obs, info: -np.ones(1, np.float32), 5).success  # held open: no grasp
+
+
 def test_expert_presets_and_the_reach_expert_on_both_transports(capsys):
     from prosthetic_grasp.cli import main
     from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS

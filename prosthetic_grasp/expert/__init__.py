@@ -2,13 +2,14 @@
 
 from prosthetic_grasp.expert.baselines import SCRIPTED_POLICIES, AlwaysClosePolicy, RandomPolicy, scripted_policy
 from prosthetic_grasp.expert.scripted_expert import ScriptedExpert
-from prosthetic_grasp.expert.wrappers import ExpertActionInfo
+from prosthetic_grasp.expert.wrappers import ExpertActionInfo, ResidualOnExpert
 
 __all__ = [
     "ScriptedExpert",
     "RandomPolicy",
     "AlwaysClosePolicy",
     "ExpertActionInfo",
+    "ResidualOnExpert",
     "SCRIPTED_POLICIES",
     "scripted_policy",
 ]

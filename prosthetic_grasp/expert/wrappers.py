@@ -1,4 +1,5 @@
-"""A wrapper that adds the scripted expert's action to `info`, keeping the environment free of the expert."""
+"""Wrappers that bring the scripted expert into a Gymnasium environment, keeping the environment free of it: its
+action in `info`, or the action space of a residual on it."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from prosthetic_grasp.expert.scripted_expert import ScriptedExpert, make_expert
+from prosthetic_grasp.expert.scripted_expert import ScriptedExpert, make_expert, with_correction
 
 
 class ExpertActionInfo(gym.Wrapper):
@@ -26,4 +27,27 @@ class ExpertActionInfo(gym.Wrapper):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
         info["expert_action"] = self.expert.act(info)
+        return obs, float(reward), terminated, truncated, info
+
+
+class ResidualOnExpert(gym.Wrapper):
+    """The environment as a residual learner sees it (the training option `residual`): the action is a correction
+    added to the scripted expert's command, clipped to [-1, 1], so an action of zero is the expert. Any library's
+    learner (Stable-Baselines3, CleanRL) learns a residual on the expert through it."""
+
+    def __init__(self, env: gym.Env, expert: ScriptedExpert | None = None) -> None:
+        super().__init__(env)
+        n_actions = int(np.prod(env.action_space.shape or (1,)))
+        self.expert = expert or make_expert("paper", n_actions, getattr(env.unwrapped, "hand", None))
+        self._info: dict[str, Any] = {}
+
+    def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        self._info = info
+        return obs, info
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        command = with_correction(self.expert.act(self._info), np.asarray(action, dtype=np.float32))
+        obs, reward, terminated, truncated, info = self.env.step(command)
+        self._info = info
         return obs, float(reward), terminated, truncated, info
