@@ -10,6 +10,7 @@ would move a released task fails the tests instead of passing silently.
 Version history:
 - v1 (2026-12-24, package 0.4.0): Paper, Reach, Prosthesis, YCB, Robust, Robust-Camera, Paper-Camera,
   Prosthesis-Camera.
+- v2 of Robust (2026-12-24): the catalogue cells draw only target items (`target_objects`); Robust-v1 stays.
 - ProstheticGrasp-v0 (since 0.1) is the paper's world with any keyword on top; it stays registered as it was.
 """
 
@@ -80,7 +81,11 @@ ROBUST_FAMILIES: tuple[str, ...] = (
     "transport_duration", "speed_profile", "lateral_offset", "tremor", "obs_noise", "obs_delay", "actuator_strength",
     "objects",
 )  # fmt: skip
-"""The robustness grid's families that change the world a state policy acts in (not the camera's image)."""
+"""The robustness grid's families of ProstheticGrasp-Robust-v1: those that change the world a state policy acts in
+(not the camera's image)."""
+
+ROBUST_FAMILIES_V2: tuple[str, ...] = (*ROBUST_FAMILIES[:-1], "target_objects")
+"""ProstheticGrasp-Robust-v2's: v1's with its catalogue cells drawing only target items (`target_objects`)."""
 
 CAMERA_FAMILIES: tuple[str, ...] = ("lighting", "colours", "image_noise", "camera_mount", "table_pattern")
 """The robustness grid's families that change only the palm camera's image."""
@@ -102,6 +107,9 @@ TASKS: dict[str, Task] = {t.id: t for t in (
     Task("ProstheticGrasp-Robust-v1", "the paper's world and 14 perturbation families at 3 levels each (object "
          "size, mass, friction and shape, the start, the reach's timing, tremor, sensor noise and delay, weaker "
          "fingers, YCB items), 30 episodes a cell", split="cells", episodes=30, families=ROBUST_FAMILIES),
+    Task("ProstheticGrasp-Robust-v2", "Robust-v1 with its catalogue cells drawing only items the hand's oracle "
+         "grasps in >= 90 % of 90 episodes (cans; fruit and balls; a box and the mug), 30 episodes a cell",
+         split="cells", episodes=30, families=ROBUST_FAMILIES_V2),
     Task("ProstheticGrasp-Robust-Camera-v1", "the paper's world through the palm camera (O6), and the 5 families "
          "that change only what the camera sees (lighting, colours, image noise, the camera's mount, the table's "
          "pattern) at 3 levels each, 30 episodes a cell", {"obs_set": "O6"}, split="cells", episodes=30,

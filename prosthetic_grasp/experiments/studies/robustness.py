@@ -74,9 +74,18 @@ GRID: dict[str, list[tuple[str, dict[str, Any]]]] = {
                 ("boxes, bottles, mug", {"objects": "cracker_box,sugar_box,mustard_bottle,pudding_box,gelatin_box,"
                                                     "potted_meat_can,bleach_cleanser,mug"}),
                 ("all of YCB", {"objects": "ycb"})],
+    "target_objects": [("cans", {"objects": "chips_can,tomato_soup_can"}),
+                       ("fruit and balls", {"objects": "apple,peach,orange,plum,tennis_ball,racquetball"}),
+                       ("box and mug", {"objects": "gelatin_box,mug"})],
 }  # fmt: skip
-"""The perturbation families of `evaluate --robustness` and their levels, mild to severe; `objects` draws items of
-the YCB catalogue (env/catalogue.py) instead of the paper's cylinder."""
+"""The perturbation families of `evaluate --robustness` and their levels, mild to severe. `target_objects` draws
+catalogue items (env/catalogue.py) instead of the paper's cylinder, only targets (solvability.TARGET_ITEMS: the
+oracle grasps each in >= 90 % of 90 episodes), from the nearest to the cylinder to the farthest: the cans, the round
+items, then the two with corners. `objects` is its predecessor (ProstheticGrasp-Robust-v1), which also drew items
+this hand cannot grasp (the tuna can, 0 of 30 for the oracle): asked for by name only."""
+
+RETIRED_FAMILIES: tuple[str, ...] = ("objects",)
+"""Families kept for the tasks that name them, left out of a grid that does not ask for them by name."""
 
 # CAMERA_FAMILIES (prosthetic_grasp/tasks.py, its one owner): the families that change only what a camera sees, in
 # the grid of a palm-camera (O6) policy only.
@@ -88,6 +97,7 @@ def families_for(transport: str, obs_set: str = "O0") -> list[str]:
     """The families that apply to a transport (recorded reaches bring their own start, timing and offset) and
     an observation set (the camera families need a camera)."""
     skip = {"start_distribution", *MIN_JERK_ONLY} if transport == "human" else set()
+    skip |= set(RETIRED_FAMILIES)
     if obs_set in OBS_SETS:
         skip |= set(CAMERA_FAMILIES)
     return [f for f in GRID if f not in skip]
@@ -95,7 +105,7 @@ def families_for(transport: str, obs_set: str = "O0") -> list[str]:
 
 def check_families(names: Sequence[str], transport: str = "min_jerk", obs_set: str = "O0") -> list[str]:
     """The named families, or ValueError naming an unknown one."""
-    allowed = families_for(transport, obs_set)
+    allowed = families_for(transport, obs_set) + list(RETIRED_FAMILIES)
     for name in names:
         if name not in allowed:
             raise ValueError(f"unknown perturbation family {name!r} for transport {transport} and observation set "

@@ -106,6 +106,41 @@ def object_summary(rows: Sequence[dict[str, Any]], members: dict[str, int]) -> d
     return out
 
 
+TARGET_SHARE = 0.9
+TARGET_MIN_EPISODES = 90
+"""An item is a target when the oracle (the best of the family per episode) grasps it in at least TARGET_SHARE of
+at least TARGET_MIN_EPISODES episodes: an item the hand itself cannot grasp reliably is no test of a policy."""
+
+TARGET_ITEMS: tuple[str, ...] = (
+    "chips_can", "tomato_soup_can", "gelatin_box", "apple", "peach", "orange", "plum", "mug", "tennis_ball",
+    "racquetball", "paper_cylinder",
+)  # fmt: skip
+"""The targets of our hand in the minimum-jerk world: `item_targets` of the pooled tables in docs/data/objects/
+(scripts/analyses/object_targets.py; tests/test_object_targets.py holds the two equal). The grid's `target_objects`
+cells and the daily-objects issue's per-item targets draw from them; new tables that move an item make a new
+grid family and task version, never an edit of this one's."""
+
+
+def item_targets(tables: Sequence[Sequence[dict[str, Any]]], share: float = TARGET_SHARE,
+                 min_episodes: int = TARGET_MIN_EPISODES) -> dict[str, dict[str, Any]]:  # fmt: skip
+    """Per item of `solvable --objects` tables pooled (an (item, seed) of a later table replaces the same one of an
+    earlier: a re-measured world), in first-seen order: episodes, the oracle's successes and rate with its 95 %
+    Wilson interval, and `target` (rate >= `share` over >= `min_episodes` episodes)."""
+    from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
+
+    pooled: dict[tuple[str, int], bool] = {}
+    for rows in tables:
+        for row in rows:
+            pooled[(str(row["object"]), int(row["seed"]))] = str(row["solvable"]) in ("True", "true", "1")
+    out: dict[str, dict[str, Any]] = {}
+    for item in dict.fromkeys(item for item, _ in pooled):
+        outcomes = [v for (name, _), v in pooled.items() if name == item]
+        n, k = len(outcomes), sum(outcomes)
+        out[item] = {"episodes": n, "oracle_successes": k, "oracle_rate": k / n,
+                     "ci95": list(wilson_interval(k, n)), "target": n >= min_episodes and k >= share * n}  # fmt: skip
+    return out
+
+
 def solvability_table(options: EnvOptions, seed: int = GRASP_POINT_SEED, workers: int = 1,
                       progress: bool = True) -> list[dict[str, Any]]:  # fmt: skip
     """`reach_outcomes` of every reach `options` selects (reach i with seed + i), on `workers` processes."""
