@@ -186,6 +186,19 @@ def test_a_trained_run_and_its_onnx_export_score_alike(tiny_task, tmp_path, caps
     # Named, a task the controller cannot take is refused.
     assert main(["benchmark", str(run), "--tasks", "Paper-Camera", "--out", str(tmp_path / "x")]) == 2
     assert "is a palm-camera task" in capsys.readouterr().err
+    # --checkpoint best scores the kept policy (here: one that always opens), in a card of its own.
+    for p in policy.parameters():
+        p.data.zero_()
+    policy.trunk[-1].bias.data[0] = -5.0  # the mean action: fully open
+    torch.save(policy_payload(policy.state_dict(), ObservationNormalizer(size), config), run / "best_policy.pt")
+    assert main(["benchmark", str(run), "--checkpoint", "best", "--out", str(tmp_path / "card0")]) == 2
+    assert "holds the score of" in capsys.readouterr().err  # the final policy's card is not mixed with it
+    assert main(["benchmark", str(run), "--checkpoint", "best", "--out", str(tmp_path / "best")]) == 0
+    best = json.loads((tmp_path / "best" / "score_card.json").read_text())
+    assert best["checkpoint"] == "best" and best["tasks"][0]["successes"] == 0
+    assert "its best policy" in (tmp_path / "best" / "score_card.md").read_text()
+    assert main(["benchmark", "paper", "--checkpoint", "best", "--out", str(tmp_path / "y")]) == 2
+    assert "picks a trained policy's file" in capsys.readouterr().err
 
 
 def test_the_card_says_which_subjects_a_run_trained_on():

@@ -29,6 +29,8 @@ def benchmark_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=None, help="score card folder (default runs/benchmark/<policy>)")
     p.add_argument("--label", default="", help="the controller's name on a leaderboard (default: POLICY's name)")
     p.add_argument("--note", default="", help="what the controller is, in a sentence, for the leaderboard")
+    p.add_argument("--checkpoint", default="final", choices=["final", "best"],
+                   help="a trained controller's policy: final (policy.pt) or best (best_policy.pt, the kept one)")
     p.add_argument("--json", action="store_true", help="print the score card as JSON instead of Markdown")
     p.set_defaults(func=cmd_benchmark)
 
@@ -67,7 +69,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     name = Path(args.policy.rstrip("/")).name.replace(":", "-") or "policy"
     out = args.out or Path("runs/benchmark") / name
     try:
-        plan = plan_benchmark(args.policy, args.tasks, out, args.label, args.note)
+        plan = plan_benchmark(args.policy, args.tasks, out, args.label, args.note, args.checkpoint)
     except (BenchmarkError, FileNotFoundError, ValueError) as exc:
         raise UsageError(str(exc).splitlines()[0]) from None
     try:

@@ -69,7 +69,8 @@ def score_unit(controller: Controller, task_id: str, unit: str) -> list[dict[str
     if controller.kind in STUDY_KINDS:
         from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
 
-        policies: list[tuple[str, Policy]] = [(n, load_run_policy(run)) for n, run in controller.fold_policies(unit)]
+        policies: list[tuple[str, Policy]] = [(n, load_run_policy(run, controller.checkpoint))
+                                              for n, run in controller.fold_policies(unit)]  # fmt: skip
     else:
         policies = [("", controller.policy(world))]
     try:
@@ -131,12 +132,18 @@ class BenchmarkPlan:
     note: str = ""  # what it is, in a sentence, for the leaderboard
 
 
-def plan_benchmark(spec: str, names: str, out: Path, label: str = "", note: str = "") -> BenchmarkPlan:
-    """Check a request and list its units not yet scored in `out`; writes nothing.
+def plan_benchmark(spec: str, names: str, out: Path, label: str = "", note: str = "",
+                   checkpoint: str = "final") -> BenchmarkPlan:  # fmt: skip
+    """Check a request and list its units not yet scored in `out`; writes nothing. `checkpoint` is the policy file
+    of a trained controller: final (policy.pt) or best (best_policy.pt).
 
     Raises BenchmarkError: an unknown task or controller, a named task the controller cannot take, or an `out`
-    that holds another controller's score."""
-    controller = Controller(spec)
+    that holds another controller's score (or the same one's other checkpoint)."""
+    if checkpoint not in ("final", "best"):
+        raise BenchmarkError(f"unknown checkpoint {checkpoint!r}; choose final (policy.pt) or best (best_policy.pt)")
+    controller = Controller(spec, checkpoint)
+    if checkpoint != "final" and controller.kind not in ("run directory", *STUDY_KINDS):
+        raise BenchmarkError(f"--checkpoint {checkpoint} picks a trained policy's file; {spec} is a {controller.kind}")
     if controller.kind == "callable":
         controller.callable()  # imports here, so a typo is refused before any episode
     tasks, skipped = [], {}
@@ -155,9 +162,13 @@ def plan_benchmark(spec: str, names: str, out: Path, label: str = "", note: str 
         for t in tasks:
             check_input_size(controller, t)
     identity = out / "controller.json"
-    if identity.exists() and json.loads(identity.read_text())["controller"] != spec:
-        raise BenchmarkError(f"{out} holds the score of {json.loads(identity.read_text())['controller']}; "
-                             "use another --out")  # fmt: skip
+    if identity.exists():
+        held = json.loads(identity.read_text())
+        if held["controller"] != spec:
+            raise BenchmarkError(f"{out} holds the score of {held['controller']}; use another --out")
+        if held.get("checkpoint", "final") != checkpoint:
+            raise BenchmarkError(f"{out} holds the score of {spec}'s {held.get('checkpoint', 'final')} policy; use "
+                                 f"another --out for its {checkpoint} one")  # fmt: skip
     jobs = [(controller, t.id, u) for t in tasks for u in units(t) if not (out / t.id / f"{u}.csv").exists()]
     return BenchmarkPlan(controller, tasks, skipped, out, jobs, label or Path(spec.rstrip("/")).name, note)
 
@@ -178,8 +189,11 @@ def run_benchmark(
     `address` a cluster to join), then write score_card.json and .md; returns the card."""
     out, spec, kind = plan.out, plan.controller.spec, plan.controller.kind
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "controller.json", json.dumps({"controller": spec, "kind": kind}) + "\n")
-    write_manifest(out, {"controller": spec, "kind": kind, "label": plan.label, "tasks": [t.id for t in plan.tasks]})
+    checkpoint = plan.controller.checkpoint
+    atomic_write_text(out / "controller.json", json.dumps({"controller": spec, "kind": kind,
+                                                           "checkpoint": checkpoint}) + "\n")  # fmt: skip
+    write_manifest(out, {"controller": spec, "kind": kind, "checkpoint": checkpoint, "label": plan.label,
+                         "tasks": [t.id for t in plan.tasks]})  # fmt: skip
 
     def save(i: int, rows: list[dict[str, Any]]) -> None:
         _, task_id, unit = plan.jobs[i]
@@ -198,7 +212,8 @@ def run_benchmark(
     for t in plan.tasks:
         rows = [r for u in units(t) for r in _read_unit(out / t.id / f"{u}.csv")]
         cards.append(task_card(t, rows, plan.controller.trained_on(t)))
-    card = {"controller": spec, "label": plan.label, "note": plan.note, "kind": kind, "package_version": __version__,
+    card = {"controller": spec, "label": plan.label, "note": plan.note, "kind": kind, "checkpoint": checkpoint,
+            "package_version": __version__,
             "tasks": cards, "not_applicable": plan.not_applicable}  # fmt: skip
     atomic_write_text(out / "score_card.json", json.dumps(card, indent=1) + "\n")
     atomic_write_text(out / "score_card.md", card_markdown(card))

@@ -21,6 +21,7 @@ from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.env.options import POLICY_INPUT, EnvOptions
 from prosthetic_grasp.experiments.rollout import Policy
 from prosthetic_grasp.experiments.studies.human_loso import FOLD_PREFIX
+from prosthetic_grasp.experiments.training.run_dir import run_policy_file
 from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, MEMBERS, make_expert
 from prosthetic_grasp.tasks import Task
 
@@ -46,6 +47,7 @@ class Controller:
     """What `benchmark` scores, named by the command line's POLICY (picklable: it travels to the workers)."""
 
     spec: str
+    checkpoint: str = "final"  # a trained policy's file: final (policy.pt) or best (best_policy.pt, the kept one)
 
     @cached_property
     def kind(self) -> str:
@@ -73,7 +75,7 @@ class Controller:
         """A folder of runs' run directories (its subfolders, or links to them, holding config.json and
         policy.pt), sorted by name."""
         return sorted(d for d in Path(self.spec).iterdir() if (d / "config.json").is_file() and
-                      (d / "policy.pt").is_file())  # fmt: skip
+                      run_policy_file(d, self.checkpoint).is_file())  # fmt: skip
 
     @cached_property
     def run_subjects(self) -> dict[str, set[str]]:
@@ -88,7 +90,7 @@ class Controller:
         if self.kind == "folder of runs":
             return [(run.name, run) for run in self.runs if subject not in self.run_subjects[run.name]]
         trials = sorted((Path(self.spec) / "trials").glob(f"{FOLD_PREFIX}{subject}-seed*"))
-        return [(t.name, t) for t in trials if (t / "policy.pt").is_file()]
+        return [(t.name, t) for t in trials if run_policy_file(t, self.checkpoint).is_file()]
 
     @cached_property
     def inputs(self) -> dict[str, Any]:
@@ -100,12 +102,12 @@ class Controller:
                 return self._shared_inputs()
             run = self.spec
             if self.kind == "human-loso study":
-                found = sorted(Path(self.spec).glob(f"trials/{FOLD_PREFIX}*/policy.pt"))
+                found = sorted(Path(self.spec).glob(f"trials/{FOLD_PREFIX}*/{run_policy_file('', self.checkpoint)}"))
                 if not found:
                     raise BenchmarkError(f"{self.spec}: no trial of this study holds its policy.pt (a folder of "
                                          "small files only?); score the folder the study trained in")  # fmt: skip
                 run = str(found[0].parent)
-            return _policy_inputs(load_run_policy(run).env_options)
+            return _policy_inputs(load_run_policy(run, self.checkpoint).env_options)
         if self.kind == "onnx":
             meta = self.exported[0]
             if meta.get("kind") == "student":
@@ -120,7 +122,7 @@ class Controller:
 
         seen: dict[str, Any] = {}
         for run in self.runs:
-            inputs = _policy_inputs(load_run_policy(run).env_options)
+            inputs = _policy_inputs(load_run_policy(run, self.checkpoint).env_options)
             if seen and inputs != seen:
                 differs = next(k for k in inputs if inputs[k] != seen[k])
                 raise BenchmarkError(f"{run} reads {differs}={inputs[differs]!r}, {self.runs[0].name} "
@@ -145,7 +147,7 @@ class Controller:
         from prosthetic_grasp.env.objects import parse_objects
         from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
 
-        options = load_run_policy(self.spec).env_options
+        options = load_run_policy(self.spec, self.checkpoint).env_options
         if t.split == "subjects":
             return _trained_subjects(options)
         return set(parse_objects(options.objects)) if options.objects else set()
@@ -174,7 +176,7 @@ class Controller:
         if self.kind == "run directory":
             from prosthetic_grasp.experiments.training.trained_policy import load_run_policy
 
-            return load_run_policy(self.spec)
+            return load_run_policy(self.spec, self.checkpoint)
         if self.kind == "onnx":
             return _OnnxPolicy(self.spec)
         return _CallablePolicy(self.callable(), self.spec, world.n_actions())

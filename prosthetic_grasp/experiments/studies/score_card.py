@@ -97,7 +97,8 @@ def _pct(entry: dict[str, Any]) -> str:
 
 def card_markdown(card: dict[str, Any]) -> str:
     interval = card["tasks"][0]["interval"] if card["tasks"] else ""
-    lines = [f"# Score card: {card['label']} ({card['kind']}: {card['controller']})", "",
+    policy = f", its {card['checkpoint']} policy" if card.get("checkpoint", "final") != "final" else ""
+    lines = [f"# Score card: {card['label']} ({card['kind']}: {card['controller']}{policy})", "",
              f"prosthetic-grasp {card['package_version']}; {interval}", "",
              "| task | success | oracle bound | knocked over / never lifted / dropped |",
              "|---|---|---|---|"]  # fmt: skip
