@@ -35,6 +35,9 @@ SETTINGS = {
     "twin-alpha": ["--preset", "paper", "--twin-q", "--learn-alpha", "--reward-scale", "1"],
     "fast": ["--preset", "fast"],
     "fast-v3": ["--preset", "fast@3"],  # the fast preset before the residual (until 2026-12-24)
+    # fast@4's residual held near its expert where Q is indifferent: a penalty on the squared correction.
+    "fast-corr1": ["--preset", "fast", "--correction-weight", "1"],
+    "fast-corr10": ["--preset", "fast", "--correction-weight", "10"],
     "fast-h256": ["--preset", "fast", "--hidden", "256"],  # the fast preset until 2026-12-17
     # Ablations of the fast preset: one part removed, or one added.
     "fast-no-bc": ["--preset", "fast", "--bc-weight", "0"],

@@ -11,7 +11,7 @@ from conftest import make_batch, sac_settings
 from prosthetic_grasp.agent.sac import SAC, q_filter
 from prosthetic_grasp.cli import main
 from prosthetic_grasp.experiments.training import config as config_module
-from prosthetic_grasp.experiments.training.config import make_config
+from prosthetic_grasp.experiments.training.config import ConfigError, make_config
 from prosthetic_grasp.experiments.training.trainer import Trainer
 
 
@@ -37,6 +37,20 @@ def test_layer_norm_and_bc_are_where_the_paper_update_adds_them(twin_q, bc):
         grads = torch.autograd.grad(losses["loss_bc"], list(agent.q.parameters()) + list(agent.value.parameters()),
                                     allow_unused=True)  # fmt: skip
         assert all(g is None for g in grads)
+
+
+def test_the_correction_penalty_pulls_the_mean_towards_zero_and_reaches_only_the_policy():
+    agent = SAC(3, 1, sac_settings(hidden=16, layers=2, correction_weight=2.0), seed=0)
+    batch = _batch(seed=10)
+    losses = agent.losses(batch)
+    mean = agent.policy.trunk(torch.as_tensor(batch.obs)).chunk(2, dim=-1)[0]
+    assert float(losses["loss_correction"].detach()) == pytest.approx(
+        float(2.0 * torch.tanh(mean).pow(2).sum(-1).mean()), rel=1e-5)
+    grads = torch.autograd.grad(losses["loss_correction"], list(agent.q.parameters()), allow_unused=True)
+    assert all(g is None for g in grads)
+    assert "loss_correction" not in SAC(3, 1, sac_settings(hidden=16, layers=2), seed=0).losses(batch)
+    with pytest.raises(ConfigError, match="correction_weight=1.0 pulls a residual's correction"):
+        make_config(correction_weight=1.0)
 
 
 def test_q_filter_clones_only_expert_samples_that_q_prefers():

@@ -48,6 +48,7 @@ class SACSettings:
     critic_layer_norm: bool  # LayerNorm in the hidden layers of V (and its target) and Q
     bf16: bool  # bfloat16 products in the hidden-to-hidden layers of every network
     bc_weight: float  # behaviour cloning with a Q-filter on the expert samples of a batch
+    correction_weight: float = 0.0  # a residual's mean correction pulled towards zero, on every sample of a batch
     critic_ensemble: int = 0  # Q critics of an ensemble (REDQ's way; 0: one, or two with twin_q)
     crossq: bool = False  # batch-renormalized V and Q, no target V: V of s and s' in one pass (CrossQ's way)
 
@@ -163,6 +164,8 @@ class SAC:
         if s.bc_weight > 0:  # the mean action towards the expert's, where Q values the expert's action more
             keep, n_expert = q_filter(batch, q_data.detach().min(dim=0).values, q_all.detach().min(dim=0).values)
             out["loss_bc"] = s.bc_weight * ((torch.tanh(mean) - action).pow(2).sum(-1) * keep).sum() / n_expert
+        if s.correction_weight > 0:  # a residual's correction towards zero (the expert), where Q is indifferent too
+            out["loss_correction"] = s.correction_weight * torch.tanh(mean).pow(2).sum(-1).mean()
         if s.learn_alpha:
             out["loss_alpha"] = -(self.log_alpha * (log_prob.detach() + self.target_entropy)).mean()
         return out
@@ -171,6 +174,7 @@ class SAC:
         """One gradient step on psi, theta and phi, then the Polyak update of the target V (Algorithm 1)."""
         losses = self.losses(batch)
         total = losses["loss_v"] + losses["loss_q"] + losses["loss_pi"] + losses.get("loss_bc", 0.0)
+        total = total + losses.get("loss_correction", 0.0)
         check_finite(total, losses, self.updates)
         opts = [self.v_opt, self.q_opt, self.pi_opt] + ([self.alpha_opt] if self.alpha_opt else [])
         for opt in opts:

@@ -158,6 +158,10 @@ class TrainConfig:
         0.0, "behaviour cloning of the batch's expert samples where Q prefers the expert (Q-filter); 0 = off",
         bounds=(0, math.inf),
     )
+    correction_weight: float = option(
+        0.0, "with residual: adds W x the mean squared correction (tanh of the policy's mean) over every sample of "
+        "a batch, so where Q is indifferent the policy stays the expert; 0 = off", bounds=(0, math.inf),
+    )
     expert_starts: float = option(
         0.0, "probability that the expert leads an agent episode's approach (into D') before the agent takes over",
         bounds=(0, 1),
@@ -232,7 +236,8 @@ RETIRED_FIELDS: tuple[str, ...] = ("fused_update",)
 
 
 ADDED_FIELDS: dict[str, Any] = {"residual": False, "test_same_episodes": False, "demonstrator": "",
-                                "confirm_episodes": 0, "critic_ensemble": 0, "crossq": False}  # fmt: skip
+                                "confirm_episodes": 0, "critic_ensemble": 0, "crossq": False,
+                                "correction_weight": 0.0}  # fmt: skip
 """Fields added after configs were first saved, with the behaviour of the versions before them: a config.json
 without the field gets this value, not the preset's (a preset may have taken the field up since)."""
 
@@ -338,6 +343,9 @@ def validate(c: TrainConfig) -> None:
     if c.critic_ensemble == 1:
         raise ConfigError("critic_ensemble=1 is not an ensemble: give 0 (off: one critic, or two with twin_q) or a "
                           "size of at least 2, e.g. 5")  # fmt: skip
+    if c.correction_weight > 0 and not c.residual:
+        raise ConfigError(f"correction_weight={c.correction_weight} pulls a residual's correction towards zero: set "
+                          "residual=true, or correction_weight=0")  # fmt: skip
     if c.bc_weight > 0 and c.beta == 0:
         raise ConfigError(f"bc_weight={c.bc_weight} clones the expert samples of a batch: it needs beta > 0")
     cores = usable_cores()

@@ -68,6 +68,7 @@ def sac_settings(config: TrainConfig) -> SACSettings:
         target_entropy=config.target_entropy * config.env.n_actions(),
         critic_layer_norm=config.critic_layer_norm, bf16=config.bf16, bc_weight=config.bc_weight,
         initial_alpha=INITIAL_ALPHA, critic_ensemble=config.critic_ensemble, crossq=config.crossq,
+        correction_weight=config.correction_weight,
     )  # fmt: skip
 
 
