@@ -85,6 +85,8 @@ SETTINGS |= {f"{name}-residual-{tag}": [*SETTINGS[f"{name}-residual"], *more]
              for name in ("fast", "fast-slow2x")
              for tag, more in (("bc5", ["--bc-weight", "5"]), ("beta0.5", ["--beta", "0.5"]))}  # fmt: skip
 SETTINGS |= {f"{name}-residual-lr1e-4": [*SETTINGS[f"{name}-residual"], "--lr", "1e-4"] for name in ("fast", *HANDS)}
+# fast@4 with the correction penalty on each hand (fast-corr1 is ours).
+SETTINGS |= {f"{name}-corr1": ["--preset", "fast", *extra, "--correction-weight", "1"] for name, extra in HANDS.items()}
 
 
 def run_one(setting: str, seed: int, episodes: int | None, out: Path) -> Path:
