@@ -35,7 +35,9 @@ SETTINGS = {
     "twin-alpha": ["--preset", "paper", "--twin-q", "--learn-alpha", "--reward-scale", "1"],
     "fast": ["--preset", "fast"],
     "fast-v3": ["--preset", "fast@3"],  # the fast preset before the residual (until 2026-12-24)
-    # fast@4's residual held near its expert where Q is indifferent: a penalty on the squared correction.
+    "fast-v4": ["--preset", "fast@4"],  # the residual without the correction penalty (2026-12-24)
+    # fast@4's residual held near its expert where Q is indifferent: a penalty on the squared correction (fast@5 has
+    # weight 1; the runs of these settings were made as fast@4 with the flag).
     "fast-corr1": ["--preset", "fast", "--correction-weight", "1"],
     "fast-corr10": ["--preset", "fast", "--correction-weight", "10"],
     "fast-h256": ["--preset", "fast", "--hidden", "256"],  # the fast preset until 2026-12-17

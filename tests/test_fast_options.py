@@ -199,7 +199,7 @@ def test_the_fast_preset_before_the_residual_learns_to_grasp_from_demonstrations
 
 @pytest.mark.slow
 def test_the_fast_preset_keeps_grasping_on_the_authors_hand_with_no_flag_but_the_hand(tmp_path):
-    """fast@3 never grasped on the authors' hand (0 of 100 on 3 seeds); fast@4, a residual on the expert that hand
+    """fast@3 never grasped on the authors' hand (0 of 100 on 3 seeds); fast@5, a residual on the expert that hand
     declares, must hold it through its 100 episodes: its final policy, not only the kept one."""
     from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
     from prosthetic_grasp.env.options import EnvOptions

@@ -82,6 +82,7 @@ def test_a_config_records_its_presets_version_and_an_older_one_keeps_its_label()
 def test_an_earlier_preset_version_is_rebuilt_with_its_own_values():
     now, before = make_config("fast"), make_config("fast@3")
     assert now.residual and now.lr == 1e-4 and not before.residual and before.lr == 3e-4
+    assert now.correction_weight == 1.0 and make_config("fast@4").correction_weight == 0.0
     assert before.preset == "fast@3" and make_config("fast@1").hidden == 256 and make_config("fast@2").hidden == 128
     assert make_config("human@1").residual is False and make_config("human@2").residual is True
     with pytest.raises(ConfigError, match="keeps the values of daily@2 and of earlier versions none"):

@@ -36,12 +36,16 @@ FAST_V3: dict[str, Any] = dict(
 behaviour cloning with a Q-filter, half the episodes started from expert states, 2 x 128 units, tests every 2
 epochs, its best policy confirmed on 30 more episodes; ablations in docs/benchmarks.md."""
 
-FAST: dict[str, Any] = {**FAST_V3, "residual": True, "lr": 1e-4}
-"""The fast preset (fast@4, since 2026-12-24): fast@3's learner as a residual on the expert the hand declares, at a
-third of the learning rate. The policy starts as that expert (a correction of zero) and a slower learner keeps
-it there, so every hand whose expert grasps gets a policy that grasps from its first test (docs/benchmarks.md,
-"What keeps the residual from unlearning"); fast@3 learned the grasp from the demonstrations in 70-100 episodes
-on our hand and never on the authors'."""
+FAST_V4: dict[str, Any] = {**FAST_V3, "residual": True, "lr": 1e-4}
+"""fast@4 (2026-12-24): fast@3's learner as a residual on the expert the hand declares, at a third of the learning
+rate; its final policy drifted below the expert on 4 of 10 seeds of our hand (docs/benchmarks.md)."""
+
+FAST: dict[str, Any] = {**FAST_V4, "correction_weight": 1.0}
+"""The fast preset (fast@5, since 2026-12-24): fast@4 with its correction pulled towards zero (`correction_weight`
+1), so the residual stays its expert where Q is indifferent. The policy starts as the expert the hand declares (a
+correction of zero), so every hand whose expert grasps gets a policy that grasps from its first test, and keeps it
+to the end (docs/benchmarks.md, "The fast preset as a residual"); fast@3 learned the grasp from the
+demonstrations in 70-100 episodes on our hand and never on the authors'."""
 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
@@ -64,11 +68,11 @@ PRESETS: dict[str, dict[str, Any]] = {
 """Overrides of the TrainConfig defaults (and environment options) for each named preset."""
 
 
-PRESET_VERSIONS: dict[str, int] = {"paper": 1, "fast": 4, "daily": 2, "human": 2, "prosthesis": 1}
+PRESET_VERSIONS: dict[str, int] = {"paper": 1, "fast": 5, "daily": 2, "human": 2, "prosthesis": 1}
 """Each preset's version, recorded in config.json as NAME@VERSION (a config.json with none was written before
 versions were recorded, 2026-12-23). A preset whose meaning changes gets the next: fast@2 has 2 x 128 units since
 2026-12-17 (fast@1: 2 x 256), fast@3 confirms its best policy on 30 more episodes since 2026-12-24, fast@4 is a
-residual at lr 1e-4 since 2026-12-24; daily@2 and
+residual at lr 1e-4 and fast@5 adds the correction penalty, both since 2026-12-24; daily@2 and
 human@2 learn a residual on the `reach` expert since 2026-12-18 (daily@1 imitated the `object` expert, human@1
 the `reach` expert, without a residual)."""
 
@@ -76,6 +80,7 @@ PAST_PRESETS: dict[str, dict[str, Any]] = {
     "fast@1": {**FAST_V3, "hidden": 256, "confirm_episodes": 0},
     "fast@2": {**FAST_V3, "confirm_episodes": 0},
     "fast@3": FAST_V3,
+    "fast@4": FAST_V4,
     "human@1": dict(transport="human", expert="reach", episodes=600),
 }
 """The values of earlier versions that `--preset NAME@VERSION` rebuilds (the current version is PRESETS)."""
@@ -107,7 +112,7 @@ class TrainConfig:
         "named starting point: paper (Table II, the paper's algorithm), fast (beyond the paper: a residual on the "
         "hand's expert), human (recorded reaches of every shipped subject), daily (every YCB item of --objects ycb) "
         "or prosthesis (the human preset's learner in the prosthesis world); config.json records its version, e.g. "
-        "fast@4 (PRESET_VERSIONS), and NAME@VERSION rebuilds an earlier one kept in PAST_PRESETS (fast@3: the fast "
+        "fast@5 (PRESET_VERSIONS), and NAME@VERSION rebuilds an earlier one kept in PAST_PRESETS (fast@3: the fast "
         "preset before the residual)",
     )
     seed: int = option(0, "seed of networks, replay sampling and environments", bounds=(0, math.inf))
