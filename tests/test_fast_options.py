@@ -43,7 +43,8 @@ def test_the_correction_penalty_pulls_the_mean_towards_zero_and_reaches_only_the
     agent = SAC(3, 1, sac_settings(hidden=16, layers=2, correction_weight=2.0), seed=0)
     batch = _batch(seed=10)
     losses = agent.losses(batch)
-    mean = agent.policy.trunk(torch.as_tensor(batch.obs)).chunk(2, dim=-1)[0]
+    with torch.no_grad():
+        mean = agent.policy.trunk(torch.as_tensor(batch.obs)).chunk(2, dim=-1)[0]
     assert float(losses["loss_correction"].detach()) == pytest.approx(
         float(2.0 * torch.tanh(mean).pow(2).sum(-1).mean()), rel=1e-5)
     grads = torch.autograd.grad(losses["loss_correction"], list(agent.q.parameters()), allow_unused=True)

@@ -21,7 +21,7 @@ from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.env.options import POLICY_INPUT, EnvOptions
 from prosthetic_grasp.experiments.rollout import Policy
 from prosthetic_grasp.experiments.studies.human_loso import FOLD_PREFIX
-from prosthetic_grasp.experiments.training.run_dir import run_policy_file
+from prosthetic_grasp.experiments.training.run_dir import POLICY_FILES, run_policy_file
 from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, MEMBERS, make_expert
 from prosthetic_grasp.tasks import Task
 
@@ -102,9 +102,10 @@ class Controller:
                 return self._shared_inputs()
             run = self.spec
             if self.kind == "human-loso study":
-                found = sorted(Path(self.spec).glob(f"trials/{FOLD_PREFIX}*/{run_policy_file('', self.checkpoint)}"))
+                name = POLICY_FILES[self.checkpoint]
+                found = sorted(Path(self.spec).glob(f"trials/{FOLD_PREFIX}*/{name}"))
                 if not found:
-                    raise BenchmarkError(f"{self.spec}: no trial of this study holds its policy.pt (a folder of "
+                    raise BenchmarkError(f"{self.spec}: no trial of this study holds its {name} (a folder of "
                                          "small files only?); score the folder the study trained in")  # fmt: skip
                 run = str(found[0].parent)
             return _policy_inputs(load_run_policy(run, self.checkpoint).env_options)
