@@ -173,8 +173,8 @@ class SAC:
     def update(self, batch: Batch) -> dict[str, float]:
         """One gradient step on psi, theta and phi, then the Polyak update of the target V (Algorithm 1)."""
         losses = self.losses(batch)
-        total = losses["loss_v"] + losses["loss_q"] + losses["loss_pi"] + losses.get("loss_bc", 0.0)
-        total = total + losses.get("loss_correction", 0.0)
+        total = losses["loss_v"] + losses["loss_q"] + losses["loss_pi"]
+        total = total + losses.get("loss_bc", 0.0) + losses.get("loss_correction", 0.0)  # the policy's optional terms
         check_finite(total, losses, self.updates)
         opts = [self.v_opt, self.q_opt, self.pi_opt] + ([self.alpha_opt] if self.alpha_opt else [])
         for opt in opts:

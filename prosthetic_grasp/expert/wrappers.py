@@ -8,7 +8,13 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from prosthetic_grasp.expert.scripted_expert import ScriptedExpert, make_expert, with_correction
+from prosthetic_grasp.expert.scripted_expert import MemberPerEpisode, ScriptedExpert, make_expert, with_correction
+
+
+def hand_expert(env: gym.Env) -> ScriptedExpert | MemberPerEpisode:
+    """The paper's expert for `env`'s action count, with the values its hand declares (make_expert's "paper")."""
+    n_actions = int(np.prod(env.action_space.shape or (1,)))
+    return make_expert("paper", n_actions, getattr(env.unwrapped, "hand", None))
 
 
 class ExpertActionInfo(gym.Wrapper):
@@ -16,8 +22,7 @@ class ExpertActionInfo(gym.Wrapper):
 
     def __init__(self, env: gym.Env, expert: ScriptedExpert | None = None) -> None:
         super().__init__(env)
-        n_actions = int(np.prod(env.action_space.shape or (1,)))
-        self.expert = expert or make_expert("paper", n_actions, getattr(env.unwrapped, "hand", None))
+        self.expert = expert or hand_expert(env)
 
     def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
@@ -37,8 +42,7 @@ class ResidualOnExpert(gym.Wrapper):
 
     def __init__(self, env: gym.Env, expert: ScriptedExpert | None = None) -> None:
         super().__init__(env)
-        n_actions = int(np.prod(env.action_space.shape or (1,)))
-        self.expert = expert or make_expert("paper", n_actions, getattr(env.unwrapped, "hand", None))
+        self.expert = expert or hand_expert(env)
         self._info: dict[str, Any] = {}
 
     def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict[str, Any]]:
