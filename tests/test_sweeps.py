@@ -249,3 +249,15 @@ def test_a_study_registered_beside_the_figures_plans_prepares_and_reports(tmp_pa
     saved = json.loads((tmp_path / "toy" / "trials" / "toy-seed1" / "config.json").read_text())
     assert saved["beta"] == 0.5 and saved["seed"] == 1  # the plan's base, each trial's seed
     assert json.loads((tmp_path / "toy" / "sweep.json").read_text())["base"] == base  # the request, as asked
+
+
+def test_a_trial_is_matched_by_what_it_learns_not_by_its_preset_label():
+    from prosthetic_grasp.env.options import WORLDS
+    from prosthetic_grasp.experiments.studies.sweeps import _learning_config
+    from prosthetic_grasp.experiments.training.config import make_config
+
+    by_hand = make_config("prosthesis", subjects="01,02", seed=1, lr=1e-4).as_dict()  # train --preset prosthesis
+    in_study = make_config("human", **WORLDS["prosthesis"], subjects="01,02", seed=1, lr=1e-4).as_dict()
+    assert by_hand["preset"] != in_study["preset"]
+    assert _learning_config(by_hand) == _learning_config(in_study)
+    assert _learning_config(by_hand) != _learning_config({**by_hand, "lr": 3e-4})

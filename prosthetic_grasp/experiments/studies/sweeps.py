@@ -100,12 +100,13 @@ IMPLEMENTATION_FIELDS = ("torch_threads",)
 
 
 def _learning_settings(config: dict[str, Any]) -> dict[str, Any]:
-    """What a trial's config learns with: defaults filled in for fields older versions did not save."""
-    from prosthetic_grasp.experiments.training.config import TrainConfig, preset_name
+    """What a trial's config learns with: defaults filled in for fields older versions did not save. The preset
+    is left out: it is a label, and the fields it set say what the trial learns (so a run trained by hand as
+    `train --preset prosthesis` is the trial of a study whose base is the human preset in the prosthesis world)."""
+    from prosthetic_grasp.experiments.training.config import TrainConfig
 
     full = TrainConfig.from_dict(config).as_dict()
-    full["preset"] = preset_name(full["preset"])  # (a label: the fields say what it learns; older configs have none)
-    return {k: v for k, v in full.items() if k not in IMPLEMENTATION_FIELDS}
+    return {k: v for k, v in full.items() if k not in (*IMPLEMENTATION_FIELDS, "preset")}
 
 
 def _learning_config(config: dict[str, Any]) -> str:
