@@ -108,6 +108,6 @@ def test_a_member_of_the_family_is_an_expert_by_its_index():
     assert make_config("human", expert="member:42").expert == "member:42"
     with pytest.raises(ConfigError, match=r"choose one of paper, reach, open, object, oracle, member:0-47$"):
         make_config(expert="member:48")
-    from prosthetic_grasp.experiments.studies.human_loso import _member  # (the column a LOSO report reads)
+    from prosthetic_grasp.experiments.studies.loso_oracle import expert_member  # (the column a LOSO report reads)
 
-    assert _member("member:42") == 42 and FAMILY[_member("reach")]["critical_distance"] == 0.3
+    assert expert_member("member:42") == 42 and FAMILY[expert_member("reach")]["critical_distance"] == 0.3

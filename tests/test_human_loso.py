@@ -10,12 +10,10 @@ import pytest
 from prosthetic_grasp.cli import main
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.rollout import run_episode
-from prosthetic_grasp.experiments.studies.human_loso import (
-    DEFAULT_BASE,
-    _member,
-    _reach_seeds,
-    held_out_subject,
-    make_trials,
+from prosthetic_grasp.experiments.studies.human_loso import DEFAULT_BASE, held_out_subject, make_trials
+from prosthetic_grasp.experiments.studies.loso_oracle import (
+    expert_member,
+    reach_seeds,
     study_options,
     take_oracle_tables,
 )
@@ -60,8 +58,8 @@ def test_human_preset_trains_on_every_shipped_subject_with_the_reach_expert():
 
 def test_a_held_out_reach_is_tested_at_the_grasp_point_the_oracle_tried():
     options = EnvOptions(transport="human")
-    seed = _reach_seeds(options)["05_fr_07"]
-    member = _member("reach")
+    seed = reach_seeds(options)["05_fr_07"]
+    member = expert_member("reach")
     outcome = reach_outcomes(options, "05_fr_07", seed)
     episode = run_episode(reach_env(options.replace(obs_set="O3"), "05_fr_07"), ScriptedExpert.preset("reach"), seed)
     assert episode.success == (outcome["successes"][member] == "1")

@@ -5,14 +5,15 @@ One fold per subject: train on the other subjects' reaches, then test the final 
 the held-out subject. The test of reach i (i counted over all the study's reaches) uses the grasp point of seed
 GRASP_POINT_SEED + i, the one at which the expert family is tried on that reach (`OUT/oracle/<subject>.csv`),
 so the learned policy, the fixed expert (the family member that filled D') and the oracle (the best member)
-are compared reach by reach. Nothing a fold trains or selects on comes from its held-out subject.
+are compared reach by reach. Nothing a fold trains or selects on comes from its held-out subject. The study's
+world, its subjects and those tables are loso_oracle.py's; this module makes the folds, tests and reports them.
 """
 
 from __future__ import annotations
 
 import csv
 import json
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,26 +21,30 @@ from typing import Any
 import numpy as np
 
 from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError
-from prosthetic_grasp.env.options import OBSERVATION_LAYOUT, EnvOptions
+from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.atomic_files import atomic_write_csv, atomic_write_text
 from prosthetic_grasp.experiments.rollout import OUTCOMES, Policy, run_episode
-from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
-from prosthetic_grasp.experiments.studies.solvability import (
-    FAMILY,
-    GRASP_POINT_SEED,
-    TABLE_FIELDS,
-    member_success,
-    reach_env,
-    reach_outcomes,
-    read_table,
+from prosthetic_grasp.experiments.studies.loso_oracle import (
+    FOLD_RULE,
+    NAME,
+    LosoError,
+    best_member,
+    build_oracle,
+    expert_member,
+    fold_rules,
+    oracle_dir,
+    oracle_reaches,
+    reach_seeds,
+    study_options,
+    study_subjects,
+    take_oracle_tables,
 )
+from prosthetic_grasp.experiments.studies.solvability import FAMILY, reach_env, read_table
 from prosthetic_grasp.experiments.studies.study import Plan, StudyReport
 from prosthetic_grasp.experiments.studies.sweep_statistics import difference_interval, wilson_interval
 from prosthetic_grasp.experiments.studies.sweeps import Trial, trial_config, trial_dir
 from prosthetic_grasp.experiments.training.run_dir import POLICY_FILES
-from prosthetic_grasp.expert.scripted_expert import EXPERT_PRESETS, MEMBER_PREFIX, MEMBERS, member_index
 
-NAME = "human-loso"
 DEFAULT_BASE: dict[str, Any] = {"preset": "human"}
 """A fold's training settings unless the request says otherwise: the real-reach recipe."""
 
@@ -51,35 +56,6 @@ COLUMNS: tuple[str, ...] = ("learned", "learned_solvable", "expert", "expert_sol
                             "oracle")  # fmt: skip
 """The rates of each held-out subject that the report averages over folds and tabulates, in the table's order."""
 FAILURES = OUTCOMES[1:]
-FOLD_RULE = "fold-rule"
-"""expert=fold-rule: each fold's expert (what fills D', the residual's base) is the member of the family that
-grasps most reaches of the fold's training subjects in the study's oracle tables: the fold's fixed rule."""
-
-
-class LosoError(ValueError):
-    """A leave-one-subject-out request that cannot run (too few subjects, no recordings)."""
-
-
-def study_options(base: dict[str, Any]) -> EnvOptions:
-    """The environment of the whole study: the base's options with every selected subject."""
-    from prosthetic_grasp.experiments.training.config import ConfigError, make_config
-
-    try:
-        return make_config(**base).env
-    except ConfigError as exc:
-        raise LosoError(str(exc)) from None
-
-
-def study_subjects(options: EnvOptions) -> list[str]:
-    """The subjects of the study's recordings; at least two, or there is nothing to leave out."""
-    if options.transport != "human":
-        raise LosoError(f"human-loso trains and tests on recorded reaches; drop transport={options.transport}")
-    subjects = sorted({r.subject for r in options.human_reaches()})
-    if len(subjects) < 2:
-        where = options.reaches or "the shipped recordings"
-        raise LosoError(f"human-loso needs recordings of at least 2 subjects; {where} selects {len(subjects)} "
-                        f"({', '.join(subjects)}): add subjects or give another --reaches")  # fmt: skip
-    return subjects
 
 
 def make_trials(subjects: Sequence[str], seeds: int, experts: Mapping[str, str] | None = None) -> list[Trial]:
@@ -90,25 +66,6 @@ def make_trials(subjects: Sequence[str], seeds: int, experts: Mapping[str, str] 
         return (("subjects", ",".join(s for s in subjects if s != held)), *expert)
 
     return [Trial(f"{FOLD_PREFIX}{held}", overrides(held), seed) for seed in range(seeds) for held in subjects]
-
-
-def fold_rules(out: Path, subjects: Sequence[str]) -> dict[str, str]:
-    """Each fold's fixed rule as an expert name (member:N): the member of the family that grasps most reaches of
-    the fold's training subjects in the study's oracle tables (the rule a lab could choose without the held-out
-    subject); LosoError when a subject's table is missing."""
-    tables = {s: oracle_dir(out) / f"{s}.csv" for s in subjects}
-    missing = [s for s, path in tables.items() if not path.exists()]
-    if missing:
-        raise LosoError(f"expert={FOLD_RULE} reads the oracle tables, and {oracle_dir(out)} lacks subject "
-                        f"{', '.join(missing)}'s: run the study without --report-only first")  # fmt: skip
-    rows = {s: read_table(path) for s, path in tables.items()}
-    return {held: f"{MEMBER_PREFIX}{_best_member([r for s in subjects if s != held for r in rows[s]])}"
-            for held in subjects}  # fmt: skip
-
-
-def _best_member(rows: Sequence[dict[str, Any]]) -> int:
-    """The member of the family that grasps most of `rows` (the first of equals)."""
-    return int(np.argmax(member_success(rows).mean(0)))
 
 
 def held_out_subject(trial: Trial) -> str:
@@ -140,11 +97,6 @@ class HeldOutTest:
         return {"held_out_success": test_held_out(trial_dir(out, trial), trial, base, self)}
 
 
-def _reach_seeds(options: EnvOptions) -> dict[str, int]:
-    """Each reach's grasp-point seed: GRASP_POINT_SEED + its index among the study's reaches."""
-    return {r.name: GRASP_POINT_SEED + i for i, r in enumerate(options.replace(subjects="").human_reaches())}
-
-
 def test_held_out(run_dir: Path, trial: Trial, base: dict[str, Any], test: HeldOutTest) -> float:
     """Run the trial's final (or best) policy once on each held-out reach; writes the test's file, returns the
     success rate."""
@@ -161,7 +113,7 @@ def held_out_episodes(policy: Policy, options: EnvOptions, subjects: str, seed: 
     """One episode of `policy` on each reach of `subjects` (comma-separated) in the world of `options`, at the
     reach's grasp-point seed (the seeds of `solvable`: the same episodes for every policy); rows of
     HELD_OUT_FIELDS, `seed` recorded as the trial's."""
-    seeds = _reach_seeds(options)
+    seeds = reach_seeds(options)
     options = options.replace(subjects=subjects)
     rows = []
     for reach in options.human_reaches():
@@ -175,63 +127,6 @@ def held_out_episodes(policy: Policy, options: EnvOptions, subjects: str, seed: 
         rows.append({"reach": reach.name, "subject": reach.subject, "seed": seed, "success": int(success),
                      "outcome": outcome, "return": round(total, 3)})  # fmt: skip
     return rows
-
-
-def oracle_dir(out: Path) -> Path:
-    return out / "oracle"
-
-
-def build_oracle(out: Path, options: EnvOptions, workers: int,
-                 on_done: Callable[[int, Any], None] | None = None) -> None:  # fmt: skip
-    """The expert family on every reach of the study, one table per subject (a table already there is kept)."""
-    seeds = _reach_seeds(options)
-    for subject in study_subjects(options):
-        path = oracle_dir(out) / f"{subject}.csv"
-        if path.exists():
-            continue
-        names = [r.name for r in options.replace(subjects=subject).human_reaches()]
-        jobs = [(options, name, seeds[name]) for name in names]
-        rows = map_in_processes(reach_outcomes, jobs, workers, on_done=on_done)
-        atomic_write_csv(path, rows, TABLE_FIELDS)
-
-
-def oracle_world(options: EnvOptions) -> dict[str, Any]:
-    """What an oracle table depends on: the study's world, whatever subjects it selects and the policy sees
-    (OBSERVATION_LAYOUT: the expert family reads its own)."""
-    return {k: v for k, v in options.replace(subjects="").as_dict().items() if k not in OBSERVATION_LAYOUT}
-
-
-def take_oracle_tables(out: Path, options: EnvOptions, sources: Sequence[Path]) -> dict[str, Path]:
-    """Copy into OUT/oracle the tables this study lacks from other human-loso studies (`--reuse`) of the same
-    world; returns {subject: source}. A source of another world, or not a human-loso study, gives nothing."""
-    missing = [s for s in study_subjects(options) if not (oracle_dir(out) / f"{s}.csv").exists()]
-    taken: dict[str, Path] = {}
-    world = oracle_world(options)
-    for source in sources:
-        try:
-            spec = json.loads((source / "sweep.json").read_text())
-            same = spec["experiment"] == NAME and oracle_world(study_options(spec["base"])) == world
-        except (OSError, ValueError, KeyError, LosoError):
-            same = False
-        for subject in missing if same else ():
-            table = oracle_dir(source) / f"{subject}.csv"
-            if subject not in taken and table.exists():
-                atomic_write_text(oracle_dir(out) / table.name, table.read_text())
-                taken[subject] = source
-    return taken
-
-
-def oracle_reaches(out: Path, options: EnvOptions) -> int:
-    """How many reaches the oracle has still to try."""
-    done = {p.stem for p in oracle_dir(out).glob("*.csv")}
-    return sum(r.subject not in done for r in options.human_reaches())
-
-
-def _member(expert: str) -> int:
-    """The family member that is the named expert (a preset, or member:N)."""
-    if expert in MEMBERS:
-        return int(expert.removeprefix(MEMBER_PREFIX))
-    return member_index(EXPERT_PRESETS[expert])
 
 
 def _count(rate: dict[str, Any]) -> tuple[int, int]:
@@ -248,7 +143,7 @@ def loso_summary(out: Path, trials: Sequence[Trial], base: dict[str, Any], test:
     """Per held-out subject: the learned policy (all seeds' tests pooled), the fixed expert and the oracle, over all
     reaches and over solvable ones, and how the learned policy failed; then the mean over subjects."""
     experts = {held_out_subject(t): trial_config(t, base).expert for t in trials}
-    members = {subject: _member(name) for subject, name in experts.items()}
+    members = {subject: expert_member(name) for subject, name in experts.items()}
     by_fold = any(k == "expert" for t in trials for k, _ in t.overrides)  # (expert=fold-rule)
     expert = FOLD_RULE if by_fold else experts[held_out_subject(trials[0])]
     oracle: dict[str, dict[str, Any]] = {}
@@ -276,7 +171,7 @@ def loso_summary(out: Path, trials: Sequence[Trial], base: dict[str, Any], test:
         }  # fmt: skip
         member = members[subject]
         others = [r for r in oracle.values() if r["subject"] != subject]
-        best = _best_member(others) if others else None
+        best = best_member(others) if others else None
         if best is not None:  # the member a fold would pick on its own training subjects: is it the expert used?
             entry["best_member_on_training_subjects"] = {"index": best, "is_the_expert": best == member}
         if reaches and best is not None:  # that member, a fixed rule chosen without the held-out subject
