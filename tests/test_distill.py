@@ -238,3 +238,25 @@ def test_a_touch_teacher_reads_in_the_students_world_what_it_saw_in_its_own():
     assert touched > 10
     with pytest.raises(ValueError, match="for touch the hand's sensors"):
         ProstheticGraspEnv(**world).state_observation("O0", ("touch",))
+
+
+def test_a_size_teacher_reads_in_the_students_world_the_size_it_saw_in_its_own():
+    """A teacher trained with obs_extra object_size on the catalogue labels a palm-camera student's episodes with
+    the item's exact size read from the student's world, the vector it saw in its own; the student's own
+    observation holds no size."""
+    from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
+    from prosthetic_grasp.expert import ScriptedExpert
+
+    own = ProstheticGraspEnv(obs_extra="object_size", objects="ycb")
+    student = ProstheticGraspEnv(obs_set="O6", image_size=16, objects="ycb")
+    expert = ScriptedExpert.preset("reach")
+    for seed in (3, 4):
+        (obs, info), (image_obs, _) = own.reset(seed=seed), student.reset(seed=seed)
+        assert set(image_obs) == {"image", "sensed"}
+        for _ in range(60):
+            np.testing.assert_array_equal(student.state_observation("O0", ("object_size",)), obs)
+            action = expert(obs, info)
+            obs, _, terminated, truncated, info = own.step(action)
+            student.step(action)
+            if terminated or truncated:
+                break
