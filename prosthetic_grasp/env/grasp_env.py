@@ -19,7 +19,7 @@ from prosthetic_grasp.env import scene_constants as sc
 from prosthetic_grasp.env.actions import checked_action
 from prosthetic_grasp.env.catalogue import CatalogueItem
 from prosthetic_grasp.env.hands import HandSpec, load_hand
-from prosthetic_grasp.env.hold_test import HoldTest, hold_steps
+from prosthetic_grasp.env.hold_walk import HoldTest, hold_steps
 from prosthetic_grasp.env.human_reaches import HumanReach
 from prosthetic_grasp.env.observations import (
     OBS_SETS,
@@ -123,7 +123,7 @@ class ProstheticGraspEnv(gym.Env):
     when the stretched recording and a 0.4 s hold have ended (`episode_steps`, at most `max_episode_steps`).
     `info["is_success"]` is true when the episode earned reward and the object is still lifted. With
     `success="hold"` the episode goes on after the lift: the wrist bounces as a walking person carries the object
-    (3.1 cm peak to peak at 1.7 steps/s, 4 steps, 2.36 s; env/hold_test.py), and success is judged at its end.
+    (3.1 cm peak to peak at 1.7 steps/s, 4 steps, 2.36 s; env/hold_walk.py), and success is judged at its end.
 
     ## Hands
     `hand` (an option) chooses the hand: "ours" (the default, the project's HAPTIX-layout hand), "authors" (the
@@ -291,7 +291,7 @@ class ProstheticGraspEnv(gym.Env):
         facing = object_facing(world, yaw)
         path = episode_transport(self.np_random, self.options, self.reaches, world, start, grasp, yaw)
         transport, steps = path.transport, path.n_steps
-        if self.options.success == "hold":  # then the person walks off with it (env/hold_test.py)
+        if self.options.success == "hold":  # then the person walks off with it (env/hold_walk.py)
             transport = HoldTest(transport, path.n_steps, sc.CONTROL_TIMESTEP, user=isinstance(transport, UserReplay))
             steps = transport.n_steps
         self.transport, self.episode_steps, self.current_reach = transport, steps, path.reach

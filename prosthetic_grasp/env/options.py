@@ -18,7 +18,7 @@ from prosthetic_grasp.env.carry import CARRIES, ArmImpedance
 from prosthetic_grasp.env.catalogue import CatalogueItem
 from prosthetic_grasp.env.finger_speed import SLOWEST, ClosingTimeError, closing_time_check
 from prosthetic_grasp.env.hands import HandError, load_hand
-from prosthetic_grasp.env.hold_test import SUCCESS_DEFINITIONS
+from prosthetic_grasp.env.hold_walk import SUCCESS_DEFINITIONS
 from prosthetic_grasp.env.human_reaches import HumanReach, ReachDataError, load_reaches, select_reaches
 from prosthetic_grasp.env.objects import item_named, object_draw, parse_objects
 from prosthetic_grasp.env.observations import EXTRA_ELEMENTS, IMAGE_CHANNELS, OBS_SET_NAMES, PIXEL_OBS_SETS

@@ -5,7 +5,7 @@
         --out docs/data/hold-experts/hold-items.json
 
 Each expert runs the same episodes with success="lift" (the paper's) and success="hold" (then the walking bounce of
-env/hold_test.py): in the paper's world on the seeds of ProstheticGrasp-Paper-v1's protocol, or with --objects on
+env/hold_walk.py): in the paper's world on the seeds of ProstheticGrasp-Paper-v1's protocol, or with --objects on
 each item alone (the YCB task's seeds; `targets`: solvability.TARGET_ITEMS, or comma-separated names). Prints and
 writes each one's successes with a 95 % Wilson interval.
 """

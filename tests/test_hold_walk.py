@@ -5,7 +5,7 @@ import pytest
 
 from prosthetic_grasp.cli import main
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
-from prosthetic_grasp.env.hold_test import HOLD_AMPLITUDE, HoldTest, hold_steps
+from prosthetic_grasp.env.hold_walk import HOLD_AMPLITUDE, HoldTest, hold_steps
 from prosthetic_grasp.env.options import EnvOptionError, EnvOptions
 from prosthetic_grasp.env.scene_constants import CONTROL_TIMESTEP
 from prosthetic_grasp.env.transport import PathTransport
