@@ -84,6 +84,7 @@ def reach_seeds(options: EnvOptions) -> dict[str, int]:
 
 
 def oracle_dir(out: Path) -> Path:
+    """Where a study keeps its oracle tables: OUT/oracle/<subject>.csv."""
     return out / "oracle"
 
 
