@@ -207,3 +207,5 @@ def test_the_per_object_study_of_a_residual_policy_shows_the_expert_it_corrects(
     policy, _ = random_residual_policy("O0")
     rows = run_per_object(tmp_path, policy, EnvOptions(objects="peach"), episodes=1)
     assert [r["policy"] for r in rows] == ["trained", "expert", "object expert", "reach expert"]
+    alone = run_per_object(tmp_path / "alone", policy, EnvOptions(objects="peach"), episodes=1, baselines=False)
+    assert [r["policy"] for r in alone] == ["trained"] and alone[0]["success_rate"] == rows[0]["success_rate"]

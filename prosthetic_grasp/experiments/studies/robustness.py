@@ -296,15 +296,18 @@ def run_per_object(
     workers: int = 1,
     policy_key: str = "policy",
     progress: bool = True,
+    baselines: bool = True,
 ) -> list[dict[str, Any]]:
     """`evaluate --per-object`: the run's `policy`, the paper's expert and the expert `"object"` on each item of
     `options.objects` (and, for a residual policy, the expert it corrects, as "NAME expert"), the same `episodes`
     seeds for every item and policy, written to RUN_DIR/objects.json. Finished items are kept in
-    RUN_DIR/object_cells/<policy_key>/, so a study started again resumes."""
-    baselines: dict[str, Callable[[int], Policy]] = {"expert": expert_policy(options.hand),
-                                                     "object expert": partial(make_expert, "object")}
-    rows = _measure_run(run_dir / "object_cells" / policy_key, policy, options, object_cells(options), baselines,
-                        episodes, seed, workers, progress)  # fmt: skip
+    RUN_DIR/object_cells/<policy_key>/, so a study started again resumes. With `baselines` False the policy alone
+    (in a palm camera's world the scripted policies' episodes render too, at the same cost as the policy's)."""
+    scripted: dict[str, Callable[[int], Policy]] = {"expert": expert_policy(options.hand),
+                                                    "object expert": partial(make_expert, "object")}
+    rows = _measure_run(run_dir / "object_cells" / policy_key, policy, options, object_cells(options),
+                        scripted if baselines else {}, episodes, seed, workers, progress,
+                        base_expert=baselines)  # fmt: skip
     atomic_write_text(run_dir / "objects.json", json.dumps(rows, indent=1))
     return rows
 
@@ -319,12 +322,15 @@ def _measure_run(
     seed: int,
     workers: int,
     progress: bool = True,
+    base_expert: bool = True,
 ) -> list[dict[str, Any]]:
-    """`measure_cells` for a run's `policy` ("trained") beside `baselines` and, for a residual policy, the expert
-    it corrects ("NAME expert"), after a check that `options` build (before any episode)."""
+    """`measure_cells` for a run's `policy` ("trained") beside `baselines` and, for a residual policy (unless
+    `base_expert` is False), the expert it corrects ("NAME expert"), after a check that `options` build (before
+    any episode)."""
     ProstheticGraspEnv(options).close()
     policies: dict[str, Callable[[int], Policy]] = {"trained": SamePolicy(policy), **baselines}
-    base = getattr(policy, "config", {}).get("expert", "paper") if getattr(policy, "residual", False) else None
+    residual = base_expert and getattr(policy, "residual", False)
+    base = getattr(policy, "config", {}).get("expert", "paper") if residual else None
     if base is not None and f"{base} expert" not in policies:
         policies[f"{base} expert"] = partial(make_expert, base, hand=load_hand(options.hand))
     return measure_cells(options, cells, policies, episodes, seed, progress, workers, cells_dir)
