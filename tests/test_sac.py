@@ -134,12 +134,12 @@ def test_a_critic_ensemble_takes_the_value_target_from_two_of_its_critics_and_th
     assert len(sac.q.critics) == 5
     batch = _batch(n=16)
     state = sac.generator.get_state()
-    before = float(sac.losses(batch)["loss_pi"])
+    before = float(sac.losses(batch)["loss_pi"].detach())
     for critic in sac.q.critics:  # the policy loss reads the mean of all five: each one's output moves it
         with torch.no_grad():
             critic[-1].bias += 1.0
         sac.generator.set_state(state)  # the same action noise and drawn pair
-        after = float(sac.losses(batch)["loss_pi"])
+        after = float(sac.losses(batch)["loss_pi"].detach())
         assert after == pytest.approx(before - 1.0 / 5, abs=1e-5)
         before = after
     losses = sac.losses(batch)
