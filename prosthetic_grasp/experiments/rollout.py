@@ -133,6 +133,19 @@ def run_episodes(
     return RolloutSummary(records)
 
 
+def seed_successes(env: gym.Env, policy: Policy, seeds: Sequence[int]) -> list[int]:
+    """1 for each seed's episode that succeeds, else 0; an episode whose physics diverged is a failure."""
+    from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError
+
+    out = []
+    for seed in seeds:
+        try:
+            out.append(int(run_episode(env, policy, seed).success))
+        except PhysicsDivergenceError:
+            out.append(0)
+    return out
+
+
 def write_video(frames: Sequence[np.ndarray], path: str | Path, fps: int = 50) -> Path:
     """Write frames as MP4 (H.264 via imageio-ffmpeg) or GIF, chosen by the file's extension, atomically."""
     import imageio.v2 as imageio
