@@ -427,8 +427,8 @@ def test_tests_run_fresh_episodes_unless_the_same_are_asked_for(tmp_path, monkey
     from prosthetic_grasp.experiments.training import trainer as trainer_module
 
     seeds = []
-    real = trainer_module.run_episode
-    monkeypatch.setattr(trainer_module, "run_episode",
+    real = trainer_module.scored_episode
+    monkeypatch.setattr(trainer_module, "scored_episode",
                         lambda env, policy, seed: seeds.append(seed) or real(env, policy, seed))  # fmt: skip
     for same in (False, True):
         seeds.clear()

@@ -133,17 +133,15 @@ def run_episodes(
     return RolloutSummary(records)
 
 
-def seed_successes(env: gym.Env, policy: Policy, seeds: Sequence[int]) -> list[int]:
-    """1 for each seed's episode that succeeds, else 0; an episode whose physics diverged is a failure."""
+def scored_episode(env: gym.Env, policy: Policy, seed: int) -> EpisodeRecord:
+    """`run_episode`, where an episode whose physics diverged (PhysicsDivergenceError) is a failure: a record with
+    return 0 that ended early, so its outcome is "knocked over", as every study and test of the package counts it."""
     from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError
 
-    out = []
-    for seed in seeds:
-        try:
-            out.append(int(run_episode(env, policy, seed).success))
-        except PhysicsDivergenceError:
-            out.append(0)
-    return out
+    try:
+        return run_episode(env, policy, seed)
+    except PhysicsDivergenceError:
+        return EpisodeRecord(seed=seed, episode_return=0.0, success=False, length=0, terminated=True)
 
 
 def write_video(frames: Sequence[np.ndarray], path: str | Path, fps: int = 50) -> Path:

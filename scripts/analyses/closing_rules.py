@@ -22,10 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.env.scene_constants import CONTROL_TIMESTEP
-from prosthetic_grasp.experiments.rollout import run_episode
+from prosthetic_grasp.experiments.rollout import scored_episode
 from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
 from prosthetic_grasp.experiments.studies.solvability import GRASP_POINT_SEED, reach_env
 from prosthetic_grasp.expert.scripted_expert import ScriptedExpert
@@ -57,10 +56,7 @@ def reach_successes(reach: str, seed: int, members: list[dict[str, float]]) -> l
     env = reach_env(EnvOptions(transport="human"), reach)
     out = []
     for member in members:
-        try:
-            out.append(run_episode(env, Rule(**member), seed).success)
-        except PhysicsDivergenceError:
-            out.append(False)
+        out.append(scored_episode(env, Rule(**member), seed).success)
     env.close()
     return out
 

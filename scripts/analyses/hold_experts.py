@@ -18,7 +18,7 @@ from pathlib import Path
 
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.experiments.atomic_files import atomic_write_text
-from prosthetic_grasp.experiments.rollout import seed_successes
+from prosthetic_grasp.experiments.rollout import scored_episode
 from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
 from prosthetic_grasp.experiments.studies.solvability import TARGET_ITEMS
 from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
@@ -31,7 +31,8 @@ EXPERTS = ("paper", "reach", "open", "member:42")
 def successes(expert: str, success: str, seeds: list[int], item: str = "") -> list[int]:
     """1 for each seed's episode the expert grasps under `success` (a diverged episode is a failure), with `item`
     (a catalogue name) in place of the paper's cylinder when given."""
-    return seed_successes(ProstheticGraspEnv(success=success, objects=item), make_expert(expert), seeds)
+    env, policy = ProstheticGraspEnv(success=success, objects=item), make_expert(expert)
+    return [int(scored_episode(env, policy, seed).success) for seed in seeds]
 
 
 def main() -> None:

@@ -22,7 +22,7 @@ from pathlib import Path
 import prosthetic_grasp.env.hold_walk as hold_walk
 from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.experiments.atomic_files import atomic_write_text
-from prosthetic_grasp.experiments.rollout import seed_successes
+from prosthetic_grasp.experiments.rollout import scored_episode
 from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
 from prosthetic_grasp.experiments.studies.solvability import TARGET_ITEMS
 from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
@@ -40,7 +40,8 @@ def held(item: str, way: str, seeds: list[int]) -> list[int]:
     hold_walk.HOLD_AMPLITUDE = WALK_AMPLITUDE if walk else 0.0  # (read by hold_walk.bounce at each step)
     env = ProstheticGraspEnv(success="hold", objects=item)
     env.model.opt.noslip_iterations = noslip
-    return seed_successes(env, make_expert("object"), seeds)
+    policy = make_expert("object")
+    return [int(scored_episode(env, policy, seed).success) for seed in seeds]
 
 
 def main() -> None:

@@ -19,10 +19,10 @@ from pathlib import Path
 from typing import Any
 
 from prosthetic_grasp import __version__
-from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
+from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.atomic_files import atomic_write_csv, atomic_write_text
-from prosthetic_grasp.experiments.rollout import Policy, run_episode
+from prosthetic_grasp.experiments.rollout import Policy, scored_episode
 from prosthetic_grasp.experiments.studies.controllers import (
     STUDY_KINDS,
     BenchmarkError,
@@ -97,14 +97,11 @@ def _unit_rows(t: Task, unit: str, world: EnvOptions, policies: list[tuple[str, 
     rows = []
     for i, seed in enumerate(seeds):
         try:
-            episode = run_episode(env, policy, seed)
-            success, outcome = episode.success, episode.outcome
-        except PhysicsDivergenceError:  # a failure, counted as human_loso counts it
-            success, outcome = False, "knocked over"
+            episode = scored_episode(env, policy, seed)  # (a diverged episode is a failure, as human_loso counts it)
         except ControllerCrashed as crash:
             raise ControllerCrashed(f"episode seed {seed}: {crash}") from None
-        rows.append({"unit": unit, "policy": "", "episode": i, "seed": seed, "success": int(success),
-                     "outcome": outcome})  # fmt: skip
+        rows.append({"unit": unit, "policy": "", "episode": i, "seed": seed, "success": int(episode.success),
+                     "outcome": episode.outcome})  # fmt: skip
     env.close()
     return rows
 

@@ -20,10 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.atomic_files import atomic_write_csv, atomic_write_text
-from prosthetic_grasp.experiments.rollout import OUTCOMES, Policy, run_episode
+from prosthetic_grasp.experiments.rollout import OUTCOMES, Policy, scored_episode
 from prosthetic_grasp.experiments.studies.loso_oracle import (
     FOLD_RULE,
     NAME,
@@ -118,14 +117,10 @@ def held_out_episodes(policy: Policy, options: EnvOptions, subjects: str, seed: 
     rows = []
     for reach in options.human_reaches():
         env = reach_env(options, reach.name)
-        try:
-            episode = run_episode(env, policy, seeds[reach.name])
-            success, outcome, total = episode.success, episode.outcome, episode.episode_return
-        except PhysicsDivergenceError:
-            success, outcome, total = False, "knocked over", 0.0
+        episode = scored_episode(env, policy, seeds[reach.name])
         env.close()
-        rows.append({"reach": reach.name, "subject": reach.subject, "seed": seed, "success": int(success),
-                     "outcome": outcome, "return": round(total, 3)})  # fmt: skip
+        rows.append({"reach": reach.name, "subject": reach.subject, "seed": seed, "success": int(episode.success),
+                     "outcome": episode.outcome, "return": round(episode.episode_return, 3)})  # fmt: skip
     return rows
 
 

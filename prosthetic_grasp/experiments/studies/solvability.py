@@ -17,11 +17,11 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
+from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.env.objects import one_item
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.atomic_files import atomic_write_csv
-from prosthetic_grasp.experiments.rollout import run_episode
+from prosthetic_grasp.experiments.rollout import scored_episode
 from prosthetic_grasp.experiments.studies.process_pool import map_in_processes
 from prosthetic_grasp.expert import ScriptedExpert
 from prosthetic_grasp.expert.scripted_expert import FAMILY
@@ -42,10 +42,7 @@ def family_successes(env: ProstheticGraspEnv, seed: int) -> list[bool]:
     successes = []
     for member in FAMILY:
         expert = ScriptedExpert(**member, n_actions=env.action_space.shape[0])
-        try:
-            successes.append(run_episode(env, expert, seed).success)
-        except PhysicsDivergenceError:
-            successes.append(False)
+        successes.append(scored_episode(env, expert, seed).success)
     return successes
 
 

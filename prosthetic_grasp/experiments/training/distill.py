@@ -33,7 +33,7 @@ from prosthetic_grasp.agent.student import MIN_IMAGE_SIZE, StudentPolicy, random
 from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
 from prosthetic_grasp.env.options import POLICY_INPUT, EnvOptions
 from prosthetic_grasp.experiments.atomic_files import atomic_write_bytes, atomic_write_csv, atomic_write_text
-from prosthetic_grasp.experiments.rollout import run_episode
+from prosthetic_grasp.experiments.rollout import scored_episode
 from prosthetic_grasp.experiments.training.checkpoint import (
     load_latest_valid,
     package_versions,
@@ -168,11 +168,8 @@ class Distiller:
         seed = self.config.seed + TEST_SEED_OFFSET
         results = []
         for i in range(self.config.test_episodes):
-            try:
-                episode = run_episode(self.env, policy, seed + i)
-                results.append((episode.success, episode.episode_return))
-            except PhysicsDivergenceError:  # a failure, as in the leave-one-subject-out tests
-                results.append((False, 0.0))
+            episode = scored_episode(self.env, policy, seed + i)  # (diverged: a failure, as in the studies)
+            results.append((episode.success, episode.episode_return))
         if not results:
             return float("nan"), float("nan")
         return float(np.mean([s for s, _ in results])), float(np.mean([r for _, r in results]))

@@ -24,9 +24,9 @@ from gymnasium import spaces
 from prosthetic_grasp.agent.normalization import ObservationNormalizer
 from prosthetic_grasp.agent.replay_buffer import ReplayBuffer, sample_mixed
 from prosthetic_grasp.agent.sac import INITIAL_ALPHA, SAC, SACSettings
-from prosthetic_grasp.env.grasp_env import PhysicsDivergenceError, ProstheticGraspEnv
+from prosthetic_grasp.env.grasp_env import ProstheticGraspEnv
 from prosthetic_grasp.experiments.atomic_files import atomic_write_text
-from prosthetic_grasp.experiments.rollout import run_episode
+from prosthetic_grasp.experiments.rollout import scored_episode
 from prosthetic_grasp.experiments.training.collection import (
     ACTOR_SEED_OFFSET,
     ActorProcess,
@@ -269,14 +269,9 @@ class Trainer:
 
         returns, successes = [], []
         for i in range(episodes):
-            try:
-                episode = run_episode(self.test_env, mean_action, seed + i)
-            except PhysicsDivergenceError:
-                returns.append(0.0)
-                successes.append(False)
-            else:
-                returns.append(episode.episode_return)
-                successes.append(episode.success)
+            episode = scored_episode(self.test_env, mean_action, seed + i)
+            returns.append(episode.episode_return)
+            successes.append(episode.success)
         return float(np.mean(returns)) if returns else 0.0, float(np.mean(successes)) if successes else 0.0
 
     def progress(self) -> int:
