@@ -31,7 +31,7 @@ from typing import Any
 
 from prosthetic_grasp.env.options import EnvOptions
 from prosthetic_grasp.experiments.atomic_files import atomic_write_text
-from prosthetic_grasp.experiments.studies.daily_objects import EVALUATION_SEED, SETTING
+from prosthetic_grasp.experiments.studies.daily_objects import EVALUATION_SEED, SETTING, item_counts
 from prosthetic_grasp.experiments.studies.robustness import run_per_object, run_robustness
 from prosthetic_grasp.experiments.studies.solvability import TARGET_ITEMS
 from prosthetic_grasp.experiments.studies.sweep_statistics import wilson_interval
@@ -86,12 +86,13 @@ def summary(out: Path, seeds: list[int]) -> dict[str, Any]:
     for part in PARTS:
         for seed in seeds:
             path = out / f"seed-{seed}" / part / "objects.json"
-            for row in json.loads(path.read_text()) if path.exists() else []:
-                who = part if row["policy"] == "trained" else f"{row['policy']}-{part.split('-')[1]}"
-                if row["policy"] != "trained" and seed != seeds[0]:
+            rows = json.loads(path.read_text()) if path.exists() else []
+            for policy in dict.fromkeys(r["policy"] for r in rows):
+                if policy != "trained" and seed != seeds[0]:
                     continue  # the scripted policies play the same episodes in every seed
-                k = round(row["success_rate"] * row["episodes"])
-                table.setdefault(who, {}).setdefault(row["label"], []).append((seed, k, row["episodes"]))
+                who = part if policy == "trained" else f"{policy}-{part.split('-')[1]}"
+                for item, (k, n) in item_counts(rows, policy).items():
+                    table.setdefault(who, {}).setdefault(item, []).append((seed, k, n))
     result: dict[str, Any] = {}
     for who, items in table.items():
         result[who] = {}
